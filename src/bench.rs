@@ -1,0 +1,216 @@
+//! `rockcut bench`: particle-steps per second of bonded blocks under compression (2D and 3D,
+//! several sizes and thread counts), packing time, and the cost of Rerun logging.
+
+use std::time::Instant;
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use serde::Serialize;
+
+use rockcut_systems::bonds::Bonds;
+use rockcut_systems::packing::{pack, PackingKind, Region};
+use rockcut_systems::params::{ContactLaw, Damping, Dimension, Material, Materials};
+use rockcut_systems::particles::Particles;
+use rockcut_systems::simulation::bond_range;
+use rockcut_systems::walls::Wall;
+use rockcut_systems::{AssemblySetup, Simulation, Stage};
+
+use crate::rerun_log::{log_to_rerun, RerunLogger};
+use crate::run::AppError;
+use crate::scene::ColorBy;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRow {
+    pub dim: u8,
+    pub particles: usize,
+    pub threads: usize,
+    pub particle_steps_per_s: f64,
+}
+
+const R_MIN: f64 = 1.0e-3;
+const R_MAX: f64 = 1.5e-3;
+
+/// The paper's 2D sandstone micro parameters, and a 3D counterpart of similar stiffness.
+fn material(dim: Dimension) -> Material {
+    match dim {
+        Dimension::D2 => Material {
+            density: 2650.0,
+            kn: 1.61129e10,
+            kt: 0.3222e10,
+            rn: 0.29e5,
+            rt: 0.29e5,
+            friction: 0.5,
+        },
+        Dimension::D3 => Material {
+            density: 2650.0,
+            kn: 4.0e7,
+            kt: 8.0e6,
+            rn: 60.0,
+            rt: 60.0,
+            friction: 0.5,
+        },
+    }
+}
+
+/// A random dense block of about `n` particles (twice as tall as wide), and the time to pack it.
+pub fn bonded_block(dim: Dimension, n: usize, seed: u64) -> (AssemblySetup, f64) {
+    let phi = rockcut_systems::packing::default_solid_fraction(dim);
+    let mean_volume = match dim {
+        Dimension::D2 => std::f64::consts::PI * (R_MIN * R_MIN + R_MIN * R_MAX + R_MAX * R_MAX) / 3.0,
+        Dimension::D3 => std::f64::consts::PI * (R_MIN + R_MAX) * (R_MIN * R_MIN + R_MAX * R_MAX) / 3.0,
+    };
+    let volume = n as f64 * mean_volume / phi;
+    let max = match dim {
+        Dimension::D2 => {
+            let w = (volume / 2.0).sqrt();
+            DVec3::new(w, 2.0 * w, 0.0)
+        }
+        Dimension::D3 => {
+            let w = (volume / 2.0).cbrt();
+            DVec3::new(w, 2.0 * w, w)
+        }
+    };
+    let region = Region::Box { min: DVec3::ZERO, max };
+    let started = Instant::now();
+    let packing = pack(
+        dim,
+        &region,
+        &PackingKind::Random {
+            r_min: R_MIN,
+            r_max: R_MAX,
+            seed,
+            solid_fraction: None,
+        },
+        0.05,
+    );
+    let pack_seconds = started.elapsed().as_secs_f64();
+    let mat = material(dim);
+    let materials = Materials::new(vec![mat]);
+    let count = packing.positions.len();
+    let particles = Particles::new(dim, packing.positions, packing.radii, vec![0; count], &materials.list);
+    let bonds = Bonds::new(count, bond_range(dim, &particles, &materials, 0..count, 0.05));
+    let law = ContactLaw {
+        kn: mat.kn,
+        kt: mat.kt,
+        friction: 0.0,
+    };
+    let speed = 0.05;
+    let walls = vec![
+        Wall::new("bottom", DVec3::ZERO, DVec3::Y, DVec3::Y * speed, law),
+        Wall::new("top", DVec3::new(0.0, max.y, 0.0), -DVec3::Y, -DVec3::Y * speed, law),
+    ];
+    let mut setup = AssemblySetup {
+        dimension: dim,
+        materials,
+        particles,
+        bonds,
+        walls,
+        damping: Damping::Local { coefficient: 0.7 },
+        gravity: DVec3::ZERO,
+        skin: 0.2 * R_MIN,
+        dt: 0.0,
+    };
+    setup.dt = 0.5 * setup.critical_time_step();
+    (setup, pack_seconds)
+}
+
+/// Steps per second of `sim` over `steps` steps after a short warm-up.
+fn steps_per_second(sim: &mut Simulation, steps: usize) -> f64 {
+    for _ in 0..5 {
+        sim.step();
+    }
+    let started = Instant::now();
+    for _ in 0..steps {
+        sim.step();
+    }
+    steps as f64 / started.elapsed().as_secs_f64()
+}
+
+fn pool(threads: usize) -> Result<rayon::ThreadPool, AppError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| AppError(format!("cannot start {threads} threads: {e}")))
+}
+
+pub fn run(sizes: &[usize], threads: &[usize], json: bool) -> Result<(), AppError> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut rows = Vec::new();
+    let mut notes = Vec::new();
+    let say = |s: String| {
+        if json {
+            eprintln!("{s}");
+        } else {
+            println!("{s}");
+        }
+    };
+    say(format!("rockcut bench on {cores} cores (bonded blocks under platen compression, r = 1–1.5 mm)"));
+    say(format!("{:>3} {:>9} {:>8} {:>8} {:>11} {:>22}", "dim", "particles", "bonds", "threads", "ms/step", "particle-steps/s"));
+    for dim in [Dimension::D2, Dimension::D3] {
+        for &n in sizes {
+            let (setup, pack_seconds) = pool(*threads.iter().max().unwrap_or(&1))?.install(|| bonded_block(dim, n, 1));
+            let count = setup.particles.len();
+            notes.push(format!(
+                "packing {count} {} took {pack_seconds:.1} s",
+                if dim == Dimension::D2 { "discs" } else { "spheres" }
+            ));
+            for &t in threads {
+                let mut sim = Simulation::new(setup.clone());
+                let steps = (2.0e7 / count as f64).clamp(20.0, 2000.0) as usize;
+                let sps = pool(t)?.install(|| steps_per_second(&mut sim, steps));
+                let row = BenchRow {
+                    dim: dim.spatial_dims() as u8,
+                    particles: count,
+                    threads: t,
+                    particle_steps_per_s: sps * count as f64,
+                };
+                say(format!(
+                    "{:>3} {:>9} {:>8} {:>8} {:>11.3} {:>22.3e}",
+                    row.dim,
+                    count,
+                    setup.bonds.list.len(),
+                    t,
+                    1e3 / sps,
+                    row.particle_steps_per_s
+                ));
+                rows.push(row);
+            }
+        }
+    }
+    for n in &notes {
+        say(n.clone());
+    }
+    say(rerun_overhead()?);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows).expect("rows serialise"));
+    }
+    Ok(())
+}
+
+/// The step rate of a 10k-disc block with and without the Rerun logger at its default
+/// interval, saving to a temporary file.
+fn rerun_overhead() -> Result<String, AppError> {
+    let (setup, _) = bonded_block(Dimension::D2, 10_000, 2);
+    let interval = crate::scene::OutputSpec::default().rerun_interval;
+    let steps = 2000;
+    let mut plain = Simulation::new(setup.clone());
+    let base = steps_per_second(&mut plain, steps);
+    let dir = std::env::temp_dir().join(format!("rockcut-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| AppError(format!("{}: {e}", dir.display())))?;
+    let path = dir.join("bench.rrd");
+    let rec = rerun::RecordingStreamBuilder::new("rockcut-bench")
+        .save(&path)
+        .map_err(|e| AppError(format!("{}: {e}", path.display())))?;
+    let mut logged = Simulation::new(setup);
+    logged.world.insert_resource(RerunLogger::new(rec.clone(), interval, ColorBy::Damage));
+    logged.schedule.add_systems(log_to_rerun.in_set(Stage::Output));
+    let with_log = steps_per_second(&mut logged, steps);
+    let _ = rec.flush_blocking();
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(format!(
+        "Rerun logging every {interval} steps (10k discs, saving .rrd): {:.1} % slower ({:.0} vs {:.0} steps/s)",
+        100.0 * (base / with_log - 1.0),
+        with_log,
+        base
+    ))
+}

@@ -1,0 +1,261 @@
+//! `rockcut run`: steps a scene with progress, streams it to Rerun and writes the outputs.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use bevy_ecs::prelude::*;
+use bevy_ecs::system::RunSystemOnce;
+use serde::Serialize;
+
+use rockcut_systems::packing::PackingStats;
+use rockcut_systems::{Simulation, Stage};
+
+use crate::output::{record_wall_forces, write_atomic, ForceHistory, WallForceSummary};
+use crate::rerun_log::{log_to_rerun, RerunLogger};
+use crate::scene::SceneFile;
+use crate::setup::prepare;
+
+/// Where the Rerun stream goes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RerunMode {
+    Off,
+    /// `recording.rrd` in the output folder.
+    Save,
+    /// A running viewer at this gRPC URL.
+    Connect(String),
+}
+
+impl RerunMode {
+    pub const DEFAULT_URL: &'static str = "rerun+http://127.0.0.1:9876/proxy";
+}
+
+pub struct RunOptions {
+    pub out: PathBuf,
+    /// Overrides the scene's step count.
+    pub steps: Option<u64>,
+    pub rerun: RerunMode,
+    /// Show a progress line on standard error.
+    pub progress: bool,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct RunSummary {
+    pub scene: String,
+    pub dimension: String,
+    pub completed: bool,
+    pub particles: usize,
+    pub bonds_initial: usize,
+    pub bonds_broken: usize,
+    pub dt_s: f64,
+    pub critical_dt_s: f64,
+    pub steps: u64,
+    pub simulated_time_s: f64,
+    pub wall_seconds: f64,
+    pub particle_steps_per_s: f64,
+    pub threads: usize,
+    pub neighbour_rebuilds: u64,
+    pub packings: Vec<PackingStats>,
+    pub walls: Vec<WallForceSummary>,
+    pub recording: Option<String>,
+}
+
+/// An application error, already worded for the user.
+#[derive(Debug)]
+pub struct AppError(pub String);
+
+impl std::fmt::Display for AppError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for AppError {}
+
+impl From<crate::scene::SceneError> for AppError {
+    fn from(e: crate::scene::SceneError) -> Self {
+        AppError(e.to_string())
+    }
+}
+
+fn io_error(path: &Path, what: &str, e: std::io::Error) -> AppError {
+    AppError(format!("{}: cannot {what}: {e}", path.display()))
+}
+
+/// Runs a scene to its end (or until `stop` is raised) and writes the outputs into `opts.out`:
+/// `summary.json`, `forces_<wall>.csv` and, with `RerunMode::Save`, `recording.rrd`.
+pub fn run_scene(file: &SceneFile, opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary, AppError> {
+    std::fs::create_dir_all(&opts.out).map_err(|e| io_error(&opts.out, "create the output folder", e))?;
+    let prepared = prepare(file)?;
+    let scene = &file.scene;
+    let steps = opts.steps.unwrap_or(prepared.steps);
+    let (dt, critical_dt) = (prepared.setup.dt, prepared.critical_dt);
+    let packings = prepared.packings.clone();
+    let mut sim = Simulation::new(prepared.setup);
+    sim.world.insert_resource(ForceHistory::new(scene.output.force_interval));
+    sim.schedule.add_systems(record_wall_forces.in_set(Stage::Output));
+
+    let recording_path = opts.out.join("recording.rrd");
+    let rec = match &opts.rerun {
+        RerunMode::Off => None,
+        RerunMode::Save => Some(
+            rerun::RecordingStreamBuilder::new("rockcut")
+                .save(&recording_path)
+                .map_err(|e| AppError(format!("{}: cannot start the recording: {e}", recording_path.display())))?,
+        ),
+        RerunMode::Connect(url) => Some(
+            rerun::RecordingStreamBuilder::new("rockcut")
+                .connect_grpc_opts(url.clone())
+                .map_err(|e| AppError(format!("cannot connect to the Rerun viewer at {url}: {e}; start one with `rerun` or use --rerun save")))?,
+        ),
+    };
+    if let Some(rec) = &rec {
+        sim.world.insert_resource(RerunLogger::new(
+            rec.clone(),
+            scene.output.rerun_interval,
+            scene.output.color_by,
+        ));
+        sim.schedule.add_systems(log_to_rerun.in_set(Stage::Output));
+        // The initial state, before the first step.
+        sim.world
+            .run_system_once(log_to_rerun)
+            .map_err(|e| AppError(format!("Rerun logger: {e}")))?;
+    }
+
+    let mut progress = Progress::new(steps, opts.progress);
+    let started = Instant::now();
+    let mut last_flush = Instant::now();
+    let mut completed = true;
+    for _ in 0..steps {
+        if stop.load(Ordering::Relaxed) {
+            completed = false;
+            break;
+        }
+        sim.step();
+        progress.update(&sim);
+        if last_flush.elapsed() > Duration::from_secs(10) {
+            write_series(&sim, &opts.out)?;
+            last_flush = Instant::now();
+        }
+    }
+    progress.finish();
+    let wall_seconds = started.elapsed().as_secs_f64();
+    write_series(&sim, &opts.out)?;
+
+    if let Some(rec) = rec {
+        let _ = rec.flush_blocking();
+        let logger = sim.world.resource::<RerunLogger>();
+        if logger.failures > 0 {
+            eprintln!(
+                "warning: {} Rerun log calls failed; the first: {}",
+                logger.failures,
+                logger.first_failure.as_deref().unwrap_or("?")
+            );
+        }
+    }
+    let clock = sim.clock();
+    let history = sim.world.resource::<ForceHistory>();
+    let summary = RunSummary {
+        scene: scene.name.clone(),
+        dimension: format!("{:?}", scene.dimension),
+        completed,
+        particles: sim.particles().len(),
+        bonds_initial: sim.bonds().list.len(),
+        bonds_broken: sim.bonds().broken_count(),
+        dt_s: dt,
+        critical_dt_s: critical_dt,
+        steps: clock.step,
+        simulated_time_s: clock.time,
+        wall_seconds,
+        particle_steps_per_s: sim.particles().len() as f64 * clock.step as f64 / wall_seconds.max(1e-9),
+        threads: rayon::current_num_threads(),
+        neighbour_rebuilds: sim.neighbours().rebuilds,
+        packings,
+        walls: history.walls.iter().map(WallForceSummary::of).collect(),
+        recording: (opts.rerun == RerunMode::Save).then(|| recording_path.display().to_string()),
+    };
+    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
+    let path = opts.out.join("summary.json");
+    write_atomic(&path, json.as_bytes()).map_err(|e| io_error(&path, "write", e))?;
+    Ok(summary)
+}
+
+fn write_series(sim: &Simulation, out: &Path) -> Result<(), AppError> {
+    let history = sim.world.resource::<ForceHistory>();
+    for series in &history.walls {
+        let path = out.join(ForceHistory::csv_name(series));
+        write_atomic(&path, ForceHistory::csv(series).as_bytes()).map_err(|e| io_error(&path, "write", e))?;
+    }
+    Ok(())
+}
+
+/// A progress line with ETA and throughput, redrawn at most twice a second on a terminal and
+/// printed every 10 % otherwise.
+struct Progress {
+    total: u64,
+    enabled: bool,
+    terminal: bool,
+    started: Instant,
+    last: Instant,
+    last_decile: u64,
+}
+
+impl Progress {
+    fn new(total: u64, enabled: bool) -> Self {
+        Self {
+            total,
+            enabled,
+            terminal: std::io::stderr().is_terminal(),
+            started: Instant::now(),
+            last: Instant::now(),
+            last_decile: 0,
+        }
+    }
+
+    fn update(&mut self, sim: &Simulation) {
+        if !self.enabled {
+            return;
+        }
+        let step = sim.clock().step;
+        let decile = step * 10 / self.total.max(1);
+        let due = if self.terminal {
+            self.last.elapsed() > Duration::from_millis(500)
+        } else {
+            decile > self.last_decile
+        };
+        if !due {
+            return;
+        }
+        self.last = Instant::now();
+        self.last_decile = decile;
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let rate = step as f64 / elapsed.max(1e-9);
+        let eta = (self.total.saturating_sub(step)) as f64 / rate.max(1e-9);
+        let frac = step as f64 / self.total.max(1) as f64;
+        let filled = (frac * 30.0) as usize;
+        let line = format!(
+            "[{}{}] {:5.1}%  step {}/{}  t = {:.3e} s  {:.2} M particle-steps/s  ETA {:.0} s  broken bonds {}",
+            "#".repeat(filled),
+            " ".repeat(30 - filled.min(30)),
+            100.0 * frac,
+            step,
+            self.total,
+            sim.clock().time,
+            rate * sim.particles().len() as f64 / 1e6,
+            eta,
+            sim.bonds().broken_count(),
+        );
+        if self.terminal {
+            eprint!("\r{line}");
+        } else {
+            eprintln!("{line}");
+        }
+    }
+
+    fn finish(&self) {
+        if self.enabled && self.terminal {
+            eprintln!();
+        }
+    }
+}

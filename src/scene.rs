@@ -1,0 +1,519 @@
+//! Scene files (RON): the schema, its checks, and errors that name the file, the place and the
+//! fix. Field-by-field documentation with units is in `scenes/README.md`.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
+use serde::Deserialize;
+
+use rockcut_systems::packing::{Axis, PackingKind, Region};
+use rockcut_systems::params::{Damping, Dimension, Material};
+
+/// A number that must be > 0.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(try_from = "f64")]
+pub struct Positive(pub f64);
+
+impl TryFrom<f64> for Positive {
+    type Error = String;
+    fn try_from(v: f64) -> Result<Self, String> {
+        if v.is_finite() && v > 0.0 {
+            Ok(Self(v))
+        } else {
+            Err(format!("{v} must be a finite number greater than 0"))
+        }
+    }
+}
+
+/// A number that must be ≥ 0.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(try_from = "f64")]
+pub struct NonNegative(pub f64);
+
+impl TryFrom<f64> for NonNegative {
+    type Error = String;
+    fn try_from(v: f64) -> Result<Self, String> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(Self(v))
+        } else {
+            Err(format!("{v} must be a finite number of at least 0"))
+        }
+    }
+}
+
+/// A number in [0, 1).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(try_from = "f64")]
+pub struct Fraction(pub f64);
+
+impl TryFrom<f64> for Fraction {
+    type Error = String;
+    fn try_from(v: f64) -> Result<Self, String> {
+        if (0.0..1.0).contains(&v) {
+            Ok(Self(v))
+        } else {
+            Err(format!("{v} must lie in [0, 1)"))
+        }
+    }
+}
+
+/// The whole scene.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub name: String,
+    pub dimension: Dimension,
+    pub materials: BTreeMap<String, MaterialSpec>,
+    #[serde(default = "default_damping")]
+    pub damping: DampingSpec,
+    #[serde(default)]
+    pub gravity: DVec3,
+    pub specimens: Vec<SpecimenSpec>,
+    #[serde(default)]
+    pub walls: Vec<WallSpec>,
+    pub time: TimeSpec,
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    pub density: Positive,
+    pub kn: Positive,
+    pub kt: NonNegative,
+    pub rn: Positive,
+    pub rt: Positive,
+    pub friction: NonNegative,
+}
+
+impl MaterialSpec {
+    pub fn to_material(self) -> Material {
+        Material {
+            density: self.density.0,
+            kn: self.kn.0,
+            kt: self.kt.0,
+            rn: self.rn.0,
+            rt: self.rt.0,
+            friction: self.friction.0,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+pub enum DampingSpec {
+    None,
+    Local { coefficient: Fraction },
+    Viscous { ratio: Fraction },
+}
+
+fn default_damping() -> DampingSpec {
+    DampingSpec::Local {
+        coefficient: Fraction(0.7),
+    }
+}
+
+impl DampingSpec {
+    pub fn to_damping(self) -> Damping {
+        match self {
+            DampingSpec::None => Damping::None,
+            DampingSpec::Local { coefficient } => Damping::Local {
+                coefficient: coefficient.0,
+            },
+            DampingSpec::Viscous { ratio } => Damping::Viscous { ratio: ratio.0 },
+        }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecimenSpec {
+    /// Name of an entry of `materials`.
+    pub material: String,
+    pub shape: ShapeSpec,
+    pub packing: PackingSpec,
+    /// Bond gap tolerance: pairs whose surface gap is at most this fraction of their mean
+    /// radius are bonded.
+    #[serde(default = "default_bond_gap")]
+    pub bond_gap: NonNegative,
+}
+
+fn default_bond_gap() -> NonNegative {
+    NonNegative(0.05)
+}
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(try_from = "RawShape")]
+pub struct ShapeSpec(pub Region);
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+enum RawShape {
+    Box {
+        min: DVec3,
+        max: DVec3,
+    },
+    Cylinder {
+        center: DVec3,
+        axis: Axis,
+        radius: Positive,
+        length: Positive,
+    },
+    Disc {
+        center: DVec3,
+        radius: Positive,
+    },
+}
+
+impl TryFrom<RawShape> for ShapeSpec {
+    type Error = String;
+    fn try_from(raw: RawShape) -> Result<Self, String> {
+        Ok(ShapeSpec(match raw {
+            RawShape::Box { min, max } => {
+                if max.x <= min.x || max.y <= min.y || max.z < min.z {
+                    return Err(format!(
+                        "Box max {max} must exceed min {min} in x and y (and not be below it in z); \
+                         swap or correct the corners"
+                    ));
+                }
+                Region::Box { min, max }
+            }
+            RawShape::Cylinder {
+                center,
+                axis,
+                radius,
+                length,
+            } => Region::Cylinder {
+                center,
+                axis,
+                radius: radius.0,
+                length: length.0,
+            },
+            RawShape::Disc { center, radius } => Region::Disc {
+                center,
+                radius: radius.0,
+            },
+        }))
+    }
+}
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(try_from = "RawPacking")]
+pub struct PackingSpec(pub PackingKind);
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+enum RawPacking {
+    Random {
+        r_min: Positive,
+        r_max: Positive,
+        #[serde(default)]
+        seed: u64,
+        #[serde(default)]
+        solid_fraction: Option<Fraction>,
+    },
+    Regular {
+        radius: Positive,
+    },
+}
+
+impl TryFrom<RawPacking> for PackingSpec {
+    type Error = String;
+    fn try_from(raw: RawPacking) -> Result<Self, String> {
+        Ok(PackingSpec(match raw {
+            RawPacking::Random {
+                r_min,
+                r_max,
+                seed,
+                solid_fraction,
+            } => {
+                if r_min.0 > r_max.0 {
+                    return Err(format!(
+                        "r_min = {} m is larger than r_max = {} m; swap them",
+                        r_min.0, r_max.0
+                    ));
+                }
+                PackingKind::Random {
+                    r_min: r_min.0,
+                    r_max: r_max.0,
+                    seed,
+                    solid_fraction: solid_fraction.map(|f| f.0),
+                }
+            }
+            RawPacking::Regular { radius } => PackingKind::Regular { radius: radius.0 },
+        }))
+    }
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    pub name: String,
+    /// A point on the wall at t = 0 (m).
+    pub point: DVec3,
+    /// Normal pointing towards the particles (any length but zero).
+    pub normal: DVec3,
+    #[serde(default)]
+    pub velocity: DVec3,
+    pub kn: Positive,
+    pub kt: NonNegative,
+    #[serde(default)]
+    pub friction: NonNegative,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    pub dt: DtSpec,
+    pub end: EndSpec,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+pub enum DtSpec {
+    /// Δt = safety × critical time step.
+    Auto { safety: SafetyFactor },
+    /// A fixed Δt (s); it must not exceed the critical time step.
+    Fixed(Positive),
+}
+
+/// A safety factor in (0, 1].
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(try_from = "f64")]
+pub struct SafetyFactor(pub f64);
+
+impl TryFrom<f64> for SafetyFactor {
+    type Error = String;
+    fn try_from(v: f64) -> Result<Self, String> {
+        if v > 0.0 && v <= 1.0 {
+            Ok(Self(v))
+        } else {
+            Err(format!("safety factor {v} must lie in (0, 1]; 0.5 is a sound choice"))
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+pub enum EndSpec {
+    Steps(u64),
+    Seconds(Positive),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+pub enum ColorBy {
+    Speed,
+    Damage,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// Steps between rows of the wall force CSV files.
+    pub force_interval: u64,
+    /// Steps between Rerun frames.
+    pub rerun_interval: u64,
+    /// Field that colours the particles in Rerun.
+    pub color_by: ColorBy,
+    /// Verlet skin as a fraction of the smallest particle radius.
+    pub skin_ratio: f64,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self {
+            force_interval: 10,
+            rerun_interval: 200,
+            color_by: ColorBy::Damage,
+            skin_ratio: 0.2,
+        }
+    }
+}
+
+/// A scene error: the file, the line and column, what is wrong and how to fix it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneError {
+    pub file: PathBuf,
+    pub line: usize,
+    pub column: usize,
+    pub message: String,
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.line == 0 {
+            write!(f, "{}: {}", self.file.display(), self.message)
+        } else {
+            write!(
+                f,
+                "{}:{}:{}: {}",
+                self.file.display(),
+                self.line,
+                self.column,
+                self.message
+            )
+        }
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// A parsed scene with its source text, so that later checks can point into the file.
+#[derive(Clone, Debug)]
+pub struct SceneFile {
+    pub path: PathBuf,
+    pub text: String,
+    pub scene: Scene,
+}
+
+impl SceneFile {
+    /// Reads, parses and checks a scene file.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+            file: path.to_owned(),
+            line: 0,
+            column: 0,
+            message: format!("cannot read the scene file: {e}"),
+        })?;
+        Self::parse(path, text)
+    }
+
+    pub fn parse(path: &Path, text: String) -> Result<Self, SceneError> {
+        let scene: Scene = ron::from_str(&text).map_err(|e| SceneError {
+            file: path.to_owned(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: with_hint(&e.code.to_string()),
+        })?;
+        let file = Self {
+            path: path.to_owned(),
+            text,
+            scene,
+        };
+        file.check_references()?;
+        Ok(file)
+    }
+
+    /// An error at the `occurrence`-th (0-based) appearance of field `key` in the file.
+    pub fn error_at(&self, key: &str, occurrence: usize, message: String) -> SceneError {
+        let (line, column) = locate_field(&self.text, key, occurrence).unwrap_or((0, 0));
+        SceneError {
+            file: self.path.clone(),
+            line,
+            column,
+            message,
+        }
+    }
+
+    fn check_references(&self) -> Result<(), SceneError> {
+        let s = &self.scene;
+        if s.materials.is_empty() {
+            return Err(self.error_at(
+                "materials",
+                0,
+                "no material is defined; add one, e.g. materials: { \"rock\": (density: 2650, kn: 1.6e10, kt: 3.2e9, rn: 2.9e4, rt: 2.9e4, friction: 0.5) }".into(),
+            ));
+        }
+        if s.specimens.is_empty() {
+            return Err(self.error_at(
+                "specimens",
+                0,
+                "the scene has no specimen; add one under specimens: [ ... ]".into(),
+            ));
+        }
+        for (k, sp) in s.specimens.iter().enumerate() {
+            if !s.materials.contains_key(&sp.material) {
+                let known: Vec<_> = s.materials.keys().map(|k| format!("\"{k}\"")).collect();
+                return Err(self.error_at(
+                    "material",
+                    k,
+                    format!(
+                        "specimen {k} uses material \"{}\", which is not defined; use one of {}",
+                        sp.material,
+                        known.join(", ")
+                    ),
+                ));
+            }
+            if s.dimension == Dimension::D2 && matches!(sp.shape.0, Region::Cylinder { .. }) {
+                return Err(self.error_at(
+                    "Cylinder",
+                    0,
+                    "a Cylinder is a 3D shape; in a D2 scene use Disc(center: (x, y, 0), radius: r) or Box".into(),
+                ));
+            }
+            if s.dimension == Dimension::D3 && matches!(sp.shape.0, Region::Disc { .. }) {
+                return Err(self.error_at(
+                    "Disc",
+                    0,
+                    "a Disc is a 2D shape; in a D3 scene use Cylinder(center, axis, radius, length) or Box".into(),
+                ));
+            }
+            if let (Dimension::D3, Region::Box { min, max }) = (s.dimension, sp.shape.0) {
+                if max.z <= min.z {
+                    return Err(self.error_at(
+                        "shape",
+                        k,
+                        format!("a D3 Box needs max.z > min.z (got {} and {})", max.z, min.z),
+                    ));
+                }
+            }
+        }
+        for (k, w) in s.walls.iter().enumerate() {
+            if w.normal.length() == 0.0 {
+                return Err(self.error_at(
+                    "normal",
+                    k,
+                    format!("wall \"{}\" has a zero normal; give the direction towards the particles, e.g. (0, 1, 0)", w.name),
+                ));
+            }
+        }
+        let o = &s.output;
+        if o.force_interval == 0 || o.rerun_interval == 0 {
+            return Err(self.error_at(
+                "output",
+                0,
+                "force_interval and rerun_interval must be at least 1 step".into(),
+            ));
+        }
+        if !(o.skin_ratio > 0.0 && o.skin_ratio.is_finite()) {
+            return Err(self.error_at(
+                "skin_ratio",
+                0,
+                format!("skin_ratio = {} must be > 0 (0.2 is a sound choice)", o.skin_ratio),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Adds a fix to ron's messages where one is obvious.
+fn with_hint(message: &str) -> String {
+    if message.contains("Unexpected missing field") || message.contains("missing field") {
+        format!("{message}; add the field (scenes/README.md lists every field with its unit)")
+    } else if message.contains("Unexpected field") || message.contains("unknown field") {
+        format!("{message}; remove it or correct its spelling (scenes/README.md lists the fields)")
+    } else {
+        message.to_owned()
+    }
+}
+
+/// Line and column (1-based) of the `occurrence`-th appearance of `key` as a whole word.
+fn locate_field(text: &str, key: &str, occurrence: usize) -> Option<(usize, usize)> {
+    let is_word = |c: char| c.is_alphanumeric() || c == '_';
+    let mut seen = 0;
+    for (line_no, line) in text.lines().enumerate() {
+        let code = line.split("//").next().unwrap_or("");
+        let mut from = 0;
+        while let Some(pos) = code[from..].find(key) {
+            let at = from + pos;
+            let before = code[..at].chars().next_back();
+            let after = code[at + key.len()..].chars().next();
+            if !before.is_some_and(is_word) && !after.is_some_and(is_word) {
+                if seen == occurrence {
+                    return Some((line_no + 1, code[..at].chars().count() + 1));
+                }
+                seen += 1;
+            }
+            from = at + key.len();
+        }
+    }
+    None
+}

@@ -1,0 +1,209 @@
+//! Cohesive bonds: the elastic perfectly brittle law of the paper's eqs (1)–(2). A bond that
+//! breaks becomes an unbonded frictional contact between the same two particles.
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::contacts::frictional_contact;
+use crate::interaction::{advance_shear, effective_mass, Incidence, PairForce, PairKinematics};
+use crate::params::{Damping, Material, Materials, SimClock};
+use crate::particles::Particles;
+
+/// Stiffness and strength of one bond (SI; 2D per m of thickness).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BondLaw {
+    pub kn: f64,
+    pub kt: f64,
+    /// Tensile strength Rn (N).
+    pub rn: f64,
+    /// Shear strength Rt (N).
+    pub rt: f64,
+}
+
+impl BondLaw {
+    /// A bond between two materials takes the mean of their micro parameters.
+    pub fn between(a: &Material, b: &Material) -> Self {
+        Self {
+            kn: 0.5 * (a.kn + b.kn),
+            kt: 0.5 * (a.kt + b.kt),
+            rn: 0.5 * (a.rn + b.rn),
+            rt: 0.5 * (a.rt + b.rt),
+        }
+    }
+}
+
+/// One bonded pair.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bond {
+    pub i: u32,
+    pub j: u32,
+    /// Centre distance at bonding (m): the bond is unstressed there.
+    pub rest_length: f64,
+    pub law: BondLaw,
+    /// Tangential relative displacement u_t (m); after breaking, the contact's history.
+    pub shear: DVec3,
+    pub intact: bool,
+}
+
+/// Outcome of the bond law for one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BondOutcome {
+    pub force: PairForce,
+    pub shear: DVec3,
+    /// False when the bond's strength was exceeded in this step.
+    pub intact: bool,
+}
+
+/// Eq (1): Fn = kn·un (un = d − d₀, positive in tension) and F_t = kt·u_t; eq (2): the bond breaks
+/// as soon as Fn > Rn or |F_t| > Rt, and from that step on the pair is a frictional contact.
+/// Compression is not limited. `dashpot` is the optional normal damping coefficient (N·s/m).
+#[inline]
+pub fn bond_law(
+    kin: &PairKinematics,
+    bond: &Bond,
+    r_i: f64,
+    r_j: f64,
+    dashpot: f64,
+    dt: f64,
+) -> BondOutcome {
+    let un = kin.distance - bond.rest_length;
+    let elastic_normal = bond.law.kn * un;
+    let shear = advance_shear(bond.shear, kin.normal, kin.relative_velocity, dt);
+    let tangential = bond.law.kt * shear;
+    if elastic_normal > bond.law.rn || tangential.length() > bond.law.rt {
+        return BondOutcome {
+            force: PairForce::default(),
+            shear: DVec3::ZERO,
+            intact: false,
+        };
+    }
+    let normal_force = elastic_normal + dashpot * kin.normal_velocity();
+    BondOutcome {
+        force: PairForce::new(kin, normal_force, tangential, r_i, r_j),
+        shear,
+        intact: true,
+    }
+}
+
+/// All bonds of an assembly, their last forces and, per particle, its bonded partners.
+#[derive(Component, Clone, Debug, Default)]
+pub struct Bonds {
+    pub list: Vec<Bond>,
+    pub forces: Vec<PairForce>,
+    pub incidence: Incidence,
+}
+
+impl Bonds {
+    pub fn new(particle_count: usize, list: Vec<Bond>) -> Self {
+        let incidence = Incidence::build(particle_count, list.iter().map(|b| [b.i, b.j]));
+        Self {
+            forces: vec![PairForce::default(); list.len()],
+            list,
+            incidence,
+        }
+    }
+
+    pub fn intact_count(&self) -> usize {
+        self.list.iter().filter(|b| b.intact).count()
+    }
+
+    pub fn broken_count(&self) -> usize {
+        self.list.len() - self.intact_count()
+    }
+
+    /// Whether `i` and `j` were bonded at the start (intact or broken now).
+    pub fn bonded(&self, i: usize, j: usize) -> bool {
+        self.incidence.of(i).any(|(k, _)| {
+            let b = &self.list[k];
+            (b.i as usize == j) || (b.j as usize == j)
+        })
+    }
+
+    /// Fraction of a particle's initial bonds that are broken (0 when it had none).
+    pub fn damage(&self, i: usize) -> f64 {
+        let (mut total, mut broken) = (0usize, 0usize);
+        for (k, _) in self.incidence.of(i) {
+            total += 1;
+            broken += usize::from(!self.list[k].intact);
+        }
+        if total == 0 {
+            0.0
+        } else {
+            broken as f64 / total as f64
+        }
+    }
+}
+
+/// Bonds every pair of particles in `candidates` whose surface gap is at most
+/// `gap_ratio`·(r_i + r_j)/2; the bond is unstressed at the distance it is made at.
+pub fn bond_neighbours(
+    p: &Particles,
+    materials: &[Material],
+    candidates: &[[u32; 2]],
+    gap_ratio: f64,
+) -> Vec<Bond> {
+    candidates
+        .iter()
+        .filter_map(|&[i, j]| {
+            let (a, b) = (i as usize, j as usize);
+            let d = p.position[a].distance(p.position[b]);
+            let (ra, rb) = (p.radius[a], p.radius[b]);
+            (d - ra - rb <= gap_ratio * 0.5 * (ra + rb)).then(|| Bond {
+                i,
+                j,
+                rest_length: d,
+                law: BondLaw::between(
+                    &materials[p.material[a] as usize],
+                    &materials[p.material[b] as usize],
+                ),
+                shear: DVec3::ZERO,
+                intact: true,
+            })
+        })
+        .collect()
+}
+
+/// Forces stage: bond forces, breaking, and frictional contact of the pairs already broken.
+pub fn bond_forces(
+    clock: Res<SimClock>,
+    damping: Res<Damping>,
+    materials: Res<Materials>,
+    mut assembly: Query<(&mut Particles, &mut Bonds)>,
+) {
+    for (mut particles, mut bonds) in &mut assembly {
+        let p = &*particles;
+        let Bonds { list, forces, .. } = &mut *bonds;
+        list.par_iter_mut()
+            .zip(forces.par_iter_mut())
+            .for_each(|(bond, f)| {
+                let (i, j) = (bond.i as usize, bond.j as usize);
+                let kin = PairKinematics::of(p, i, j);
+                let m_eff = effective_mass(p, i, j);
+                if bond.intact {
+                    let dashpot = damping.normal_dashpot(m_eff, bond.law.kn);
+                    let out = bond_law(&kin, bond, p.radius[i], p.radius[j], dashpot, clock.dt);
+                    bond.shear = out.shear;
+                    bond.intact = out.intact;
+                    if out.intact {
+                        *f = out.force;
+                        return;
+                    }
+                }
+                let law = materials.contact_law(p.material[i], p.material[j]);
+                let out = frictional_contact(
+                    &kin,
+                    p.radius[i],
+                    p.radius[j],
+                    law,
+                    damping.normal_dashpot(m_eff, law.kn),
+                    bond.shear,
+                    clock.dt,
+                );
+                bond.shear = out.shear;
+                *f = out.force;
+            });
+        let p = &mut *particles;
+        bonds.incidence.gather(&bonds.forces, &mut p.force, &mut p.torque);
+    }
+}

@@ -1,0 +1,95 @@
+//! Explicit time integration: the central-difference (leapfrog) scheme for translation and
+//! rotation of discs and spheres, with optional local damping and gravity.
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::params::{Damping, Dimension, Gravity, SimClock};
+use crate::particles::Particles;
+
+/// Forces stage: the body force m·g.
+pub fn gravity_forces(gravity: Res<Gravity>, mut assembly: Query<&mut Particles>) {
+    if gravity.0 == DVec3::ZERO {
+        return;
+    }
+    for mut particles in &mut assembly {
+        let Particles { force, mass, .. } = &mut *particles;
+        force
+            .par_iter_mut()
+            .zip(mass.par_iter())
+            .for_each(|(f, &m)| *f += m * gravity.0);
+    }
+}
+
+#[inline]
+fn sign(v: DVec3) -> DVec3 {
+    DVec3::new(sign0(v.x), sign0(v.y), sign0(v.z))
+}
+
+#[inline]
+fn sign0(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// Integration stage: v(t+Δt/2) = v(t−Δt/2) + Δt·F/m, x(t+Δt) = x(t) + Δt·v(t+Δt/2), and the same
+/// for ω with the torque and I. Local damping reduces each component of F and T by α|F|·sign(v).
+/// The force and torque accumulators are consumed and left at zero for the next Forces stage.
+pub fn integrate(
+    dim: Res<Dimension>,
+    damping: Res<Damping>,
+    mut clock: ResMut<SimClock>,
+    mut assembly: Query<&mut Particles>,
+) {
+    let dt = clock.dt;
+    let alpha = match *damping {
+        Damping::Local { coefficient } => coefficient,
+        _ => 0.0,
+    };
+    let planar = *dim == Dimension::D2;
+    for mut particles in &mut assembly {
+        let Particles {
+            position,
+            velocity,
+            angular_velocity,
+            force,
+            torque,
+            mass,
+            inertia,
+            ..
+        } = &mut *particles;
+        position
+            .par_iter_mut()
+            .zip(velocity.par_iter_mut())
+            .zip(angular_velocity.par_iter_mut())
+            .zip(force.par_iter_mut())
+            .zip(torque.par_iter_mut())
+            .zip(mass.par_iter().zip(inertia.par_iter()))
+            .for_each(|(((((x, v), w), f), t), (&m, &inertia))| {
+                let mut fi = *f;
+                let mut ti = *t;
+                if planar {
+                    fi.z = 0.0;
+                    ti.x = 0.0;
+                    ti.y = 0.0;
+                }
+                if alpha > 0.0 {
+                    fi -= alpha * fi.abs() * sign(*v);
+                    ti -= alpha * ti.abs() * sign(*w);
+                }
+                *v += fi * (dt / m);
+                *w += ti * (dt / inertia);
+                *x += *v * dt;
+                *f = DVec3::ZERO;
+                *t = DVec3::ZERO;
+            });
+    }
+    clock.time += dt;
+    clock.step += 1;
+}

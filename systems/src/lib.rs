@@ -1,0 +1,24 @@
+//! rockcut-systems: the physics of rockcut as ECS components and systems.
+//!
+//! The crate knows nothing of files, command lines or viewers. A [`Simulation`] holds a bevy
+//! [`World`](bevy_ecs::world::World) with one granular assembly entity (components
+//! [`Particles`](particles::Particles), [`Bonds`](bonds::Bonds),
+//! [`Contacts`](contacts::Contacts), [`NeighbourList`](neighbours::NeighbourList)), one entity per
+//! wall, and the resources of [`params`]; its schedule runs the [`Stage`](stages::Stage)s in order.
+
+pub mod bonds;
+pub mod contacts;
+pub mod integration;
+pub mod interaction;
+pub mod neighbours;
+pub mod packing;
+pub mod params;
+pub mod particles;
+pub mod rng;
+pub mod simulation;
+pub mod stages;
+pub mod timestep;
+pub mod walls;
+
+pub use simulation::{AssemblySetup, Simulation};
+pub use stages::Stage;

@@ -1,0 +1,400 @@
+//! Rock specimens filled with particles: a random dense packing of discs or spheres with a radius
+//! range and a seed, and regular hexagonal (2D) and face-centred cubic (3D) packings.
+//!
+//! The random packing draws radii uniformly in [r_min, r_max] until the particles' volume is the
+//! target solid fraction of the region, scatters them at random with shrunken radii, and then
+//! removes overlaps by repeated geometric relaxation (each overlapping pair is pushed apart along
+//! its normal, the smaller particle moving more) while the radii grow back to full size.
+
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::interaction::Incidence;
+use crate::neighbours::candidate_pairs;
+use crate::params::Dimension;
+use crate::rng::SplitMix64;
+
+/// Coordinate axis of a cylinder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+impl Axis {
+    fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+}
+
+/// The shape a specimen fills (m). In 2D the z coordinates are ignored.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Region {
+    /// Axis-aligned box (a rectangle in 2D).
+    Box { min: DVec3, max: DVec3 },
+    /// 3D cylinder along `axis`, centred at `center`.
+    Cylinder {
+        center: DVec3,
+        axis: Axis,
+        radius: f64,
+        length: f64,
+    },
+    /// 2D disc (a circle in the x–y plane).
+    Disc { center: DVec3, radius: f64 },
+}
+
+impl Region {
+    /// Volume (m³; in 2D area times unit thickness).
+    pub fn volume(&self, dim: Dimension) -> f64 {
+        use std::f64::consts::PI;
+        match *self {
+            Region::Box { min, max } => {
+                let e = max - min;
+                match dim {
+                    Dimension::D2 => e.x * e.y,
+                    Dimension::D3 => e.x * e.y * e.z,
+                }
+            }
+            Region::Cylinder { radius, length, .. } => PI * radius * radius * length,
+            Region::Disc { radius, .. } => PI * radius * radius,
+        }
+    }
+
+    /// Bounding box (min, max).
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        match *self {
+            Region::Box { min, max } => (min, max),
+            Region::Cylinder {
+                center,
+                axis,
+                radius,
+                length,
+            } => {
+                let mut half = DVec3::splat(radius);
+                half[axis.index()] = 0.5 * length;
+                (center - half, center + half)
+            }
+            Region::Disc { center, radius } => {
+                let half = DVec3::new(radius, radius, 0.0);
+                (center - half, center + half)
+            }
+        }
+    }
+
+    /// The nearest centre to `x` at which a particle of radius `r` lies wholly inside.
+    pub fn confine(&self, x: DVec3, r: f64, dim: Dimension) -> DVec3 {
+        let d = dim.spatial_dims();
+        let mut y = x;
+        match *self {
+            Region::Box { min, max } => {
+                for k in 0..d {
+                    y[k] = clamp_centre(y[k], min[k] + r, max[k] - r);
+                }
+            }
+            Region::Cylinder {
+                center,
+                axis,
+                radius,
+                length,
+            } => {
+                let a = axis.index();
+                let c = center[a];
+                y[a] = clamp_centre(y[a], c - 0.5 * length + r, c + 0.5 * length - r);
+                let mut radial = y - center;
+                radial[a] = 0.0;
+                let reach = (radius - r).max(0.0);
+                if radial.length() > reach {
+                    let along = y[a];
+                    y = center + radial.normalize_or_zero() * reach;
+                    y[a] = along;
+                }
+            }
+            Region::Disc { center, radius } => {
+                let mut radial = y - center;
+                radial.z = 0.0;
+                let reach = (radius - r).max(0.0);
+                if radial.length() > reach {
+                    y = center + radial.normalize_or_zero() * reach;
+                }
+            }
+        }
+        if dim == Dimension::D2 {
+            y.z = 0.0;
+        }
+        y
+    }
+
+    /// Whether a particle of radius `r` at `x` lies wholly inside (with a small tolerance).
+    pub fn contains(&self, x: DVec3, r: f64, dim: Dimension) -> bool {
+        let tol = 1e-9 * r.max(1e-12);
+        self.confine(x, r, dim).distance(x) <= tol
+    }
+}
+
+fn clamp_centre(v: f64, lo: f64, hi: f64) -> f64 {
+    if lo > hi {
+        0.5 * (lo + hi)
+    } else {
+        v.clamp(lo, hi)
+    }
+}
+
+/// How a specimen is filled.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum PackingKind {
+    /// Random dense packing with radii uniform in [r_min, r_max].
+    Random {
+        r_min: f64,
+        r_max: f64,
+        seed: u64,
+        /// Solid fraction to aim for; the dimension's default when `None`.
+        solid_fraction: Option<f64>,
+    },
+    /// Hexagonal (2D) or face-centred cubic (3D) lattice of equal radii.
+    Regular { radius: f64 },
+}
+
+/// Default target solid fraction of random packings with r_max/r_min ≈ 1.5: just below random
+/// close packing (≈ 0.84 for polydisperse discs, ≈ 0.64 for spheres), low enough that the relaxation
+/// converges in small specimens whose walls loosen the packing.
+pub fn default_solid_fraction(dim: Dimension) -> f64 {
+    match dim {
+        Dimension::D2 => 0.82,
+        Dimension::D3 => 0.60,
+    }
+}
+
+/// Statistics of a packing.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct PackingStats {
+    pub particles: usize,
+    /// 1 − (particle volume)/(region volume).
+    pub porosity: f64,
+    /// Mean number of neighbours within the bond gap tolerance.
+    pub mean_coordination: f64,
+    /// Largest remaining overlap over r_min.
+    pub max_overlap_ratio: f64,
+    /// Relaxation sweeps used (0 for regular packings).
+    pub iterations: usize,
+}
+
+#[derive(Clone, Debug)]
+pub struct Packing {
+    pub positions: Vec<DVec3>,
+    pub radii: Vec<f64>,
+    pub stats: PackingStats,
+}
+
+/// Fills `region` as `kind` says; `gap_ratio` is the bond gap tolerance used to count neighbours.
+pub fn pack(dim: Dimension, region: &Region, kind: &PackingKind, gap_ratio: f64) -> Packing {
+    let (positions, radii, iterations) = match *kind {
+        PackingKind::Random {
+            r_min,
+            r_max,
+            seed,
+            solid_fraction,
+        } => {
+            let phi = solid_fraction.unwrap_or_else(|| default_solid_fraction(dim));
+            let (x, r, it) = random_dense(dim, region, r_min, r_max, seed, phi);
+            (x, r, it)
+        }
+        PackingKind::Regular { radius } => {
+            let x = lattice(dim, region, radius);
+            let r = vec![radius; x.len()];
+            (x, r, 0)
+        }
+    };
+    let stats = measure(dim, region, &positions, &radii, gap_ratio, iterations);
+    Packing {
+        positions,
+        radii,
+        stats,
+    }
+}
+
+/// Porosity, coordination and overlap of a packing.
+pub fn measure(
+    dim: Dimension,
+    region: &Region,
+    positions: &[DVec3],
+    radii: &[f64],
+    gap_ratio: f64,
+    iterations: usize,
+) -> PackingStats {
+    let solid: f64 = radii.iter().map(|&r| dim.particle_volume(r)).sum();
+    let r_min = radii.iter().cloned().fold(f64::INFINITY, f64::min);
+    let r_mean = radii.iter().sum::<f64>() / radii.len().max(1) as f64;
+    let pairs = candidate_pairs(positions, radii, gap_ratio * 2.0 * r_mean, dim, |_, _| false);
+    let mut bonded = 0usize;
+    let mut max_overlap = 0.0f64;
+    for &[i, j] in &pairs {
+        let (i, j) = (i as usize, j as usize);
+        let gap = positions[i].distance(positions[j]) - radii[i] - radii[j];
+        if gap <= gap_ratio * 0.5 * (radii[i] + radii[j]) {
+            bonded += 1;
+        }
+        max_overlap = max_overlap.max(-gap);
+    }
+    PackingStats {
+        particles: positions.len(),
+        porosity: 1.0 - solid / region.volume(dim),
+        mean_coordination: 2.0 * bonded as f64 / positions.len().max(1) as f64,
+        max_overlap_ratio: max_overlap.max(0.0) / r_min,
+        iterations,
+    }
+}
+
+/// Random dense packing; returns centres, radii and the relaxation sweeps used.
+fn random_dense(
+    dim: Dimension,
+    region: &Region,
+    r_min: f64,
+    r_max: f64,
+    seed: u64,
+    solid_fraction: f64,
+) -> (Vec<DVec3>, Vec<f64>, usize) {
+    let mut rng = SplitMix64::new(seed);
+    let target = solid_fraction * region.volume(dim);
+    let mut radii = Vec::new();
+    let mut solid = 0.0;
+    while solid < target {
+        let r = rng.uniform(r_min, r_max);
+        solid += dim.particle_volume(r);
+        radii.push(r);
+    }
+    let (lo, hi) = region.bounds();
+    const START_SCALE: f64 = 0.6;
+    let mut positions: Vec<DVec3> = radii
+        .iter()
+        .map(|&r| loop {
+            let mut x = DVec3::new(
+                rng.uniform(lo.x, hi.x),
+                rng.uniform(lo.y, hi.y),
+                rng.uniform(lo.z, hi.z),
+            );
+            if dim == Dimension::D2 {
+                x.z = 0.0;
+            }
+            if region.contains(x, START_SCALE * r, dim) {
+                break x;
+            }
+        })
+        .collect();
+
+    // Radii grow from START_SCALE to 1 over GROWTH sweeps, then relaxation continues until the
+    // largest overlap is below TOLERANCE·r_min or MAX_SWEEPS is reached.
+    const GROWTH: usize = 200;
+    const MAX_SWEEPS: usize = 20000;
+    const TOLERANCE: f64 = 1e-2;
+    let skin = 0.5 * r_min;
+    let mut reference = positions.clone();
+    let mut pairs = candidate_pairs(&positions, &radii, skin, dim, |_, _| false);
+    let mut incidence = Incidence::build(positions.len(), pairs.iter().copied());
+    let d = dim.spatial_dims() as i32;
+    const MOMENTUM: f64 = 0.9;
+    const STEP: f64 = 0.3;
+    let mut momentum = vec![DVec3::ZERO; positions.len()];
+    let mut sweeps = 0;
+    while sweeps < MAX_SWEEPS {
+        sweeps += 1;
+        let scale = (START_SCALE + (1.0 - START_SCALE) * sweeps as f64 / GROWTH as f64).min(1.0);
+        let moved_far = positions
+            .par_iter()
+            .zip(reference.par_iter())
+            .any(|(a, b)| a.distance_squared(*b) > 0.25 * skin * skin);
+        if moved_far {
+            pairs = candidate_pairs(&positions, &radii, skin, dim, |_, _| false);
+            incidence = Incidence::build(positions.len(), pairs.iter().copied());
+            reference.clone_from(&positions);
+        }
+        let results: Vec<(DVec3, DVec3, f64)> = (0..positions.len())
+            .into_par_iter()
+            .map(|i| {
+                let (xi, ri) = (positions[i], scale * radii[i]);
+                let mut push = DVec3::ZERO;
+                let mut worst = 0.0f64;
+                for (k, _) in incidence.of(i) {
+                    let [a, b] = pairs[k];
+                    let j = if a as usize == i { b } else { a } as usize;
+                    let rj = scale * radii[j];
+                    let delta = positions[j] - xi;
+                    let dist = delta.length();
+                    let overlap = ri + rj - dist;
+                    if overlap > 0.0 {
+                        worst = worst.max(overlap);
+                        let n = if dist > 0.0 { delta / dist } else { DVec3::X };
+                        // Share the separation by "mass": the smaller particle moves more.
+                        let wi = rj.powi(d) / (ri.powi(d) + rj.powi(d));
+                        push -= n * (overlap * wi);
+                    }
+                }
+                // Heavy-ball descent: keep momentum while it still points along the push.
+                let mut v = momentum[i] * MOMENTUM + push * STEP;
+                if v.dot(push) < 0.0 {
+                    v = push * STEP;
+                }
+                let y = region.confine(xi + v, ri, dim);
+                (y, y - xi, worst)
+            })
+            .collect();
+        let mut worst = 0.0f64;
+        for ((x, m), (y, v, w)) in positions.iter_mut().zip(momentum.iter_mut()).zip(results) {
+            *x = y;
+            *m = v;
+            worst = worst.max(w);
+        }
+        if scale >= 1.0 && worst < TOLERANCE * r_min {
+            break;
+        }
+    }
+    (positions, radii, sweeps)
+}
+
+/// Hexagonal (2D) or face-centred cubic (3D) lattice of touching particles of radius `r`,
+/// keeping the sites whose particle lies wholly inside `region`.
+fn lattice(dim: Dimension, region: &Region, r: f64) -> Vec<DVec3> {
+    let (lo, hi) = region.bounds();
+    let mut sites = Vec::new();
+    match dim {
+        Dimension::D2 => {
+            let dy = 3f64.sqrt() * r;
+            let rows = ((hi.y - lo.y) / dy).ceil() as usize + 1;
+            let cols = ((hi.x - lo.x) / (2.0 * r)).ceil() as usize + 1;
+            for row in 0..rows {
+                let shift = if row % 2 == 1 { r } else { 0.0 };
+                for col in 0..cols {
+                    let x = DVec3::new(lo.x + r + shift + 2.0 * r * col as f64, lo.y + r + dy * row as f64, 0.0);
+                    sites.push(x);
+                }
+            }
+        }
+        Dimension::D3 => {
+            let a = 2.0 * 2f64.sqrt() * r;
+            let basis = [
+                DVec3::ZERO,
+                DVec3::new(0.5, 0.5, 0.0),
+                DVec3::new(0.5, 0.0, 0.5),
+                DVec3::new(0.0, 0.5, 0.5),
+            ];
+            let n = ((hi - lo) / a).ceil().as_uvec3() + 1;
+            for k in 0..n.z {
+                for j in 0..n.y {
+                    for i in 0..n.x {
+                        for b in basis {
+                            let cell = DVec3::new(i as f64, j as f64, k as f64) + b;
+                            sites.push(lo + DVec3::splat(r) + cell * a);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    sites.retain(|&x| region.contains(x, r, dim));
+    sites
+}

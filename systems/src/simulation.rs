@@ -1,0 +1,135 @@
+//! A simulation: the ECS world of one assembly and its walls, and the step schedule.
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+
+use crate::bonds::{bond_neighbours, Bonds};
+use crate::contacts::Contacts;
+use crate::neighbours::{candidate_pairs, NeighbourList};
+use crate::params::{Damping, Dimension, Gravity, Materials, SimClock};
+use crate::particles::Particles;
+use crate::stages::physics_schedule;
+use crate::timestep::critical_time_step;
+use crate::walls::{Wall, WallContacts, WallLoad};
+
+/// Everything needed to start a run; times and lengths in SI units.
+#[derive(Clone)]
+pub struct AssemblySetup {
+    pub dimension: Dimension,
+    pub materials: Materials,
+    pub particles: Particles,
+    pub bonds: Bonds,
+    pub walls: Vec<Wall>,
+    pub damping: Damping,
+    pub gravity: DVec3,
+    /// Verlet skin (m).
+    pub skin: f64,
+    /// Time step (s).
+    pub dt: f64,
+}
+
+impl AssemblySetup {
+    /// The critical time step of this setup (s), see [`critical_time_step`].
+    pub fn critical_time_step(&self) -> f64 {
+        let wall_laws: Vec<_> = self.walls.iter().map(|w| w.law).collect();
+        critical_time_step(self.dimension, &self.particles, &self.materials, &wall_laws)
+    }
+}
+
+/// Bonds between the particles `range` of `particles` closer than the gap tolerance
+/// (`gap_ratio` times the pair's mean radius).
+pub fn bond_range(
+    dim: Dimension,
+    particles: &Particles,
+    materials: &Materials,
+    range: std::ops::Range<usize>,
+    gap_ratio: f64,
+) -> Vec<crate::bonds::Bond> {
+    let start = range.start;
+    let sub = &particles.position[range.clone()];
+    let radii = &particles.radius[range];
+    let r_mean = radii.iter().sum::<f64>() / radii.len().max(1) as f64;
+    let margin = gap_ratio * r_mean * 2.0;
+    let pairs: Vec<[u32; 2]> = candidate_pairs(sub, radii, margin, dim, |_, _| false)
+        .into_iter()
+        .map(|[i, j]| [i + start as u32, j + start as u32])
+        .collect();
+    bond_neighbours(particles, &materials.list, &pairs, gap_ratio)
+}
+
+pub struct Simulation {
+    pub world: World,
+    pub schedule: Schedule,
+    assembly: Entity,
+}
+
+impl Simulation {
+    pub fn new(setup: AssemblySetup) -> Self {
+        let mut world = World::new();
+        world.insert_resource(setup.dimension);
+        world.insert_resource(setup.materials);
+        world.insert_resource(setup.damping);
+        world.insert_resource(Gravity(setup.gravity));
+        world.insert_resource(SimClock::new(setup.dt));
+        let mut neighbours = NeighbourList::new(setup.skin);
+        let mut contacts = Contacts::default();
+        neighbours.rebuild(
+            setup.dimension,
+            &setup.particles,
+            Some(&setup.bonds),
+            &mut contacts,
+        );
+        let assembly = world
+            .spawn((setup.particles, setup.bonds, contacts, neighbours))
+            .id();
+        for wall in setup.walls {
+            world.spawn((wall, WallLoad::default(), WallContacts::default()));
+        }
+        Self {
+            world,
+            schedule: physics_schedule(),
+            assembly,
+        }
+    }
+
+    /// Advances the state by one time step.
+    pub fn step(&mut self) {
+        self.schedule.run(&mut self.world);
+    }
+
+    pub fn clock(&self) -> SimClock {
+        *self.world.resource::<SimClock>()
+    }
+
+    pub fn dimension(&self) -> Dimension {
+        *self.world.resource::<Dimension>()
+    }
+
+    pub fn particles(&self) -> &Particles {
+        self.world.get::<Particles>(self.assembly).expect("assembly entity")
+    }
+
+    pub fn particles_mut(&mut self) -> Mut<'_, Particles> {
+        self.world.get_mut::<Particles>(self.assembly).expect("assembly entity")
+    }
+
+    pub fn bonds(&self) -> &Bonds {
+        self.world.get::<Bonds>(self.assembly).expect("assembly entity")
+    }
+
+    pub fn contacts(&self) -> &Contacts {
+        self.world.get::<Contacts>(self.assembly).expect("assembly entity")
+    }
+
+    pub fn neighbours(&self) -> &NeighbourList {
+        self.world.get::<NeighbourList>(self.assembly).expect("assembly entity")
+    }
+
+    /// Every wall with its last load, in creation order.
+    pub fn walls(&mut self) -> Vec<(Wall, WallLoad)> {
+        let mut q = self.world.query::<(Entity, &Wall, &WallLoad)>();
+        let mut out: Vec<_> = q.iter(&self.world).map(|(e, w, l)| (e, w.clone(), *l)).collect();
+        out.sort_by_key(|(e, _, _)| *e);
+        out.into_iter().map(|(_, w, l)| (w, l)).collect()
+    }
+}
