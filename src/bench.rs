@@ -56,8 +56,12 @@ fn material(dim: Dimension) -> Material {
 pub fn bonded_block(dim: Dimension, n: usize, seed: u64) -> (AssemblySetup, f64) {
     let phi = rockcut_systems::packing::default_solid_fraction(dim);
     let mean_volume = match dim {
-        Dimension::D2 => std::f64::consts::PI * (R_MIN * R_MIN + R_MIN * R_MAX + R_MAX * R_MAX) / 3.0,
-        Dimension::D3 => std::f64::consts::PI * (R_MIN + R_MAX) * (R_MIN * R_MIN + R_MAX * R_MAX) / 3.0,
+        Dimension::D2 => {
+            std::f64::consts::PI * (R_MIN * R_MIN + R_MIN * R_MAX + R_MAX * R_MAX) / 3.0
+        }
+        Dimension::D3 => {
+            std::f64::consts::PI * (R_MIN + R_MAX) * (R_MIN * R_MIN + R_MAX * R_MAX) / 3.0
+        }
     };
     let volume = n as f64 * mean_volume / phi;
     let max = match dim {
@@ -70,7 +74,10 @@ pub fn bonded_block(dim: Dimension, n: usize, seed: u64) -> (AssemblySetup, f64)
             DVec3::new(w, 2.0 * w, w)
         }
     };
-    let region = Region::Box { min: DVec3::ZERO, max };
+    let region = Region::Box {
+        min: DVec3::ZERO,
+        max,
+    };
     let started = Instant::now();
     let packing = pack(
         dim,
@@ -87,8 +94,17 @@ pub fn bonded_block(dim: Dimension, n: usize, seed: u64) -> (AssemblySetup, f64)
     let mat = material(dim);
     let materials = Materials::new(vec![mat]);
     let count = packing.positions.len();
-    let particles = Particles::new(dim, packing.positions, packing.radii, vec![0; count], &materials.list);
-    let bonds = Bonds::new(count, bond_range(dim, &particles, &materials, 0..count, 0.05));
+    let particles = Particles::new(
+        dim,
+        packing.positions,
+        packing.radii,
+        vec![0; count],
+        &materials.list,
+    );
+    let bonds = Bonds::new(
+        count,
+        bond_range(dim, &particles, &materials, 0..count, 0.05),
+    );
     let law = ContactLaw {
         kn: mat.kn,
         kt: mat.kt,
@@ -97,7 +113,13 @@ pub fn bonded_block(dim: Dimension, n: usize, seed: u64) -> (AssemblySetup, f64)
     let speed = 0.05;
     let walls = vec![
         Wall::new("bottom", DVec3::ZERO, DVec3::Y, DVec3::Y * speed, law),
-        Wall::new("top", DVec3::new(0.0, max.y, 0.0), -DVec3::Y, -DVec3::Y * speed, law),
+        Wall::new(
+            "top",
+            DVec3::new(0.0, max.y, 0.0),
+            -DVec3::Y,
+            -DVec3::Y * speed,
+            law,
+        ),
     ];
     let mut setup = AssemblySetup {
         dimension: dim,
@@ -144,15 +166,25 @@ pub fn run(sizes: &[usize], threads: &[usize], json: bool) -> Result<(), AppErro
             println!("{s}");
         }
     };
-    say(format!("rockcut bench on {cores} cores (bonded blocks under platen compression, r = 1–1.5 mm)"));
-    say(format!("{:>3} {:>9} {:>8} {:>8} {:>11} {:>22}", "dim", "particles", "bonds", "threads", "ms/step", "particle-steps/s"));
+    say(format!(
+        "rockcut bench on {cores} cores (bonded blocks under platen compression, r = 1–1.5 mm)"
+    ));
+    say(format!(
+        "{:>3} {:>9} {:>8} {:>8} {:>11} {:>22}",
+        "dim", "particles", "bonds", "threads", "ms/step", "particle-steps/s"
+    ));
     for dim in [Dimension::D2, Dimension::D3] {
         for &n in sizes {
-            let (setup, pack_seconds) = pool(*threads.iter().max().unwrap_or(&1))?.install(|| bonded_block(dim, n, 1));
+            let (setup, pack_seconds) =
+                pool(*threads.iter().max().unwrap_or(&1))?.install(|| bonded_block(dim, n, 1));
             let count = setup.particles.len();
             notes.push(format!(
                 "packing {count} {} took {pack_seconds:.1} s",
-                if dim == Dimension::D2 { "discs" } else { "spheres" }
+                if dim == Dimension::D2 {
+                    "discs"
+                } else {
+                    "spheres"
+                }
             ));
             for &t in threads {
                 let mut sim = Simulation::new(setup.clone());
@@ -182,7 +214,10 @@ pub fn run(sizes: &[usize], threads: &[usize], json: bool) -> Result<(), AppErro
     }
     say(rerun_overhead()?);
     if json {
-        println!("{}", serde_json::to_string_pretty(&rows).expect("rows serialise"));
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&rows).expect("rows serialise")
+        );
     }
     Ok(())
 }
@@ -202,8 +237,12 @@ fn rerun_overhead() -> Result<String, AppError> {
         .save(&path)
         .map_err(|e| AppError(format!("{}: {e}", path.display())))?;
     let mut logged = Simulation::new(setup);
-    logged.world.insert_resource(RerunLogger::new(rec.clone(), interval, ColorBy::Damage));
-    logged.schedule.add_systems(log_to_rerun.in_set(Stage::Output));
+    logged
+        .world
+        .insert_resource(RerunLogger::new(rec.clone(), interval, ColorBy::Damage));
+    logged
+        .schedule
+        .add_systems(log_to_rerun.in_set(Stage::Output));
     let with_log = steps_per_second(&mut logged, steps);
     let _ = rec.flush_blocking();
     let _ = std::fs::remove_dir_all(&dir);

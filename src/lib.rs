@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod output;
+pub mod recording;
 pub mod rerun_log;
 pub mod run;
 pub mod scene;

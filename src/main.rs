@@ -12,7 +12,11 @@ use rockcut::scene::SceneFile;
 use rockcut::setup::prepare;
 
 #[derive(Parser)]
-#[command(name = "rockcut", version, about = "Discrete element simulation of rock cutting")]
+#[command(
+    name = "rockcut",
+    version,
+    about = "Discrete element simulation of rock cutting"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -41,6 +45,8 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Summarise a saved Rerun recording: entities, rows, timelines, particles in the last frame.
+    Inspect { recording: PathBuf },
     /// Measure particle-steps per second of bonded blocks under compression, and packing time.
     Bench {
         /// Print the step rows as JSON.
@@ -83,7 +89,7 @@ fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, AppError> {
         .map_err(|e| AppError(format!("cannot start the worker threads: {e}")))
 }
 
-fn check(path: &PathBuf) -> Result<(), AppError> {
+fn check(path: &std::path::Path) -> Result<(), AppError> {
     let file = SceneFile::load(path)?;
     let prepared = prepare(&file)?;
     let s = &file.scene;
@@ -93,8 +99,8 @@ fn check(path: &PathBuf) -> Result<(), AppError> {
     println!("  materials      {}", prepared.material_names.join(", "));
     for (k, (sp, stats)) in s.specimens.iter().zip(&prepared.packings).enumerate() {
         println!(
-            "  specimen {k}     {} particles of \"{}\", porosity {:.3}, mean coordination {:.2}, largest overlap {:.2e}·r_min",
-            stats.particles, sp.material, stats.porosity, stats.mean_coordination, stats.max_overlap_ratio
+            "  specimen {k}     {} particles of \"{}\", porosity {:.3} (bulk {:.3}), mean coordination {:.2}, largest overlap {:.2e}·r_min",
+            stats.particles, sp.material, stats.porosity, stats.bulk_porosity, stats.mean_coordination, stats.max_overlap_ratio
         );
     }
     println!("  bonds          {}", setup.bonds.list.len());
@@ -154,6 +160,12 @@ fn main() -> ExitCode {
             );
             Ok(())
         })(),
+        Command::Inspect { recording } => rockcut::recording::read_summary(&recording).map(|s| {
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&s).expect("summary serialises")
+            );
+        }),
         Command::Bench {
             json,
             sizes,

@@ -8,7 +8,7 @@ use glam::DVec3;
 use serde::Serialize;
 
 use rockcut_systems::params::SimClock;
-use rockcut_systems::walls::{Wall, WallLoad};
+use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
 
 /// Writes `contents` to `path` through a temporary file in the same folder and a rename, so that
 /// a reader (or a crash) never sees a half-written file.
@@ -67,28 +67,26 @@ impl ForceHistory {
 pub fn record_wall_forces(
     clock: Res<SimClock>,
     mut history: ResMut<ForceHistory>,
-    walls: Query<(Entity, &Wall, &WallLoad)>,
+    order: Res<WallOrder>,
+    walls: Query<(&Wall, &WallLoad)>,
 ) {
-    if clock.step % history.interval != 0 {
+    if !clock.step.is_multiple_of(history.interval) {
         return;
     }
-    let mut walls: Vec<_> = walls.iter().collect();
-    walls.sort_by_key(|(e, _, _)| *e);
+    let walls: Vec<_> = order.0.iter().filter_map(|&e| walls.get(e).ok()).collect();
     if history.walls.len() != walls.len() {
         history.walls = walls
             .iter()
-            .map(|(_, w, _)| WallSeries {
+            .map(|(w, _)| WallSeries {
                 name: w.name.clone(),
                 normal: w.normal,
                 rows: Vec::new(),
             })
             .collect();
     }
-    for (series, (_, _, load)) in history.walls.iter_mut().zip(walls) {
+    for (series, (_, load)) in history.walls.iter_mut().zip(walls) {
         let (f, m) = (load.force, load.moment);
-        series
-            .rows
-            .push([clock.time, f.x, f.y, f.z, m.x, m.y, m.z]);
+        series.rows.push([clock.time, f.x, f.y, f.z, m.x, m.y, m.z]);
     }
 }
 
@@ -115,14 +113,22 @@ impl WallForceSummary {
         Self {
             name: series.name.clone(),
             samples: series.rows.len(),
-            peak_force_n: series.rows.iter().map(|r| force(r).length()).fold(0.0, f64::max),
+            peak_force_n: series
+                .rows
+                .iter()
+                .map(|r| force(r).length())
+                .fold(0.0, f64::max),
             peak_normal_force_n: series
                 .rows
                 .iter()
                 .map(|r| -force(r).dot(series.normal))
                 .fold(0.0, f64::max),
             mean_force_n: mean.to_array(),
-            final_force_n: series.rows.last().map(|r| force(r).to_array()).unwrap_or_default(),
+            final_force_n: series
+                .rows
+                .last()
+                .map(|r| force(r).to_array())
+                .unwrap_or_default(),
         }
     }
 }

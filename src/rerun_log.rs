@@ -7,7 +7,7 @@ use glam::DVec3;
 use rockcut_systems::bonds::Bonds;
 use rockcut_systems::params::{Dimension, SimClock};
 use rockcut_systems::particles::Particles;
-use rockcut_systems::walls::{Wall, WallLoad};
+use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
 
 use crate::scene::ColorBy;
 
@@ -69,9 +69,10 @@ pub fn log_to_rerun(
     clock: Res<SimClock>,
     dim: Res<Dimension>,
     assembly: Query<(&Particles, &Bonds)>,
+    order: Res<WallOrder>,
     walls: Query<(&Wall, &WallLoad)>,
 ) {
-    if clock.step % logger.interval != 0 {
+    if !clock.step.is_multiple_of(logger.interval) {
         return;
     }
     let rec = logger.rec.clone();
@@ -88,7 +89,10 @@ pub fn log_to_rerun(
             ColorBy::Damage => (0..p.len()).map(|i| colormap(bonds.damage(i))).collect(),
             ColorBy::Speed => {
                 let vmax = p.velocity.iter().map(|v| v.length()).fold(1e-30, f64::max);
-                p.velocity.iter().map(|v| colormap(v.length() / vmax)).collect()
+                p.velocity
+                    .iter()
+                    .map(|v| colormap(v.length() / vmax))
+                    .collect()
             }
         };
         let radii = p.radius.iter().map(|&r| r as f32);
@@ -105,7 +109,10 @@ pub fn log_to_rerun(
                     rec.log(
                         "broken_bonds",
                         &rerun::LineStrips2D::new(broken.map(|b| {
-                            [f32x2(p.position[b.i as usize]), f32x2(p.position[b.j as usize])]
+                            [
+                                f32x2(p.position[b.i as usize]),
+                                f32x2(p.position[b.j as usize]),
+                            ]
                         }))
                         .with_colors([rerun::Color::from_rgb(255, 200, 0)]),
                     )
@@ -121,7 +128,10 @@ pub fn log_to_rerun(
                     rec.log(
                         "broken_bonds",
                         &rerun::LineStrips3D::new(broken.map(|b| {
-                            [f32x3(p.position[b.i as usize]), f32x3(p.position[b.j as usize])]
+                            [
+                                f32x3(p.position[b.i as usize]),
+                                f32x3(p.position[b.j as usize]),
+                            ]
                         }))
                         .with_colors([rerun::Color::from_rgb(255, 200, 0)]),
                     )
@@ -131,7 +141,7 @@ pub fn log_to_rerun(
     }
     let extent = (hi - lo).max_element().max(1e-6);
     let centre = 0.5 * (lo + hi);
-    for (wall, load) in &walls {
+    for (wall, load) in order.0.iter().filter_map(|&e| walls.get(e).ok()) {
         // Draw each wall as a square (a segment in 2D) centred where the particles are.
         let n = wall.normal;
         let on_plane = centre - n * (centre - wall.point).dot(n);
@@ -143,7 +153,10 @@ pub fn log_to_rerun(
                 let t = DVec3::new(-n.y, n.x, 0.0);
                 rec.log(
                     path.as_str(),
-                    &rerun::LineStrips2D::new([[f32x2(on_plane - t * half), f32x2(on_plane + t * half)]]),
+                    &rerun::LineStrips2D::new([[
+                        f32x2(on_plane - t * half),
+                        f32x2(on_plane + t * half),
+                    ]]),
                 )
             }
             Dimension::D3 => {
@@ -155,12 +168,18 @@ pub fn log_to_rerun(
                     on_plane - (u - v) * half,
                     on_plane + (u + v) * half,
                 ];
-                rec.log(path.as_str(), &rerun::LineStrips3D::new([corners.map(f32x3)]))
+                rec.log(
+                    path.as_str(),
+                    &rerun::LineStrips3D::new([corners.map(f32x3)]),
+                )
             }
         };
         logger.check(result);
         for (axis, value) in ["fx", "fy", "fz"].iter().zip(load.force.to_array()) {
-            let r = rec.log(format!("forces/{}/{axis}", wall.name), &rerun::Scalars::single(value));
+            let r = rec.log(
+                format!("forces/{}/{axis}", wall.name),
+                &rerun::Scalars::single(value),
+            );
             logger.check(r);
         }
     }

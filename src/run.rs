@@ -85,16 +85,23 @@ fn io_error(path: &Path, what: &str, e: std::io::Error) -> AppError {
 
 /// Runs a scene to its end (or until `stop` is raised) and writes the outputs into `opts.out`:
 /// `summary.json`, `forces_<wall>.csv` and, with `RerunMode::Save`, `recording.rrd`.
-pub fn run_scene(file: &SceneFile, opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary, AppError> {
-    std::fs::create_dir_all(&opts.out).map_err(|e| io_error(&opts.out, "create the output folder", e))?;
+pub fn run_scene(
+    file: &SceneFile,
+    opts: &RunOptions,
+    stop: &AtomicBool,
+) -> Result<RunSummary, AppError> {
+    std::fs::create_dir_all(&opts.out)
+        .map_err(|e| io_error(&opts.out, "create the output folder", e))?;
     let prepared = prepare(file)?;
     let scene = &file.scene;
     let steps = opts.steps.unwrap_or(prepared.steps);
     let (dt, critical_dt) = (prepared.setup.dt, prepared.critical_dt);
     let packings = prepared.packings.clone();
     let mut sim = Simulation::new(prepared.setup);
-    sim.world.insert_resource(ForceHistory::new(scene.output.force_interval));
-    sim.schedule.add_systems(record_wall_forces.in_set(Stage::Output));
+    sim.world
+        .insert_resource(ForceHistory::new(scene.output.force_interval));
+    sim.schedule
+        .add_systems(record_wall_forces.in_set(Stage::Output));
 
     let recording_path = opts.out.join("recording.rrd");
     let rec = match &opts.rerun {
@@ -168,7 +175,8 @@ pub fn run_scene(file: &SceneFile, opts: &RunOptions, stop: &AtomicBool) -> Resu
         steps: clock.step,
         simulated_time_s: clock.time,
         wall_seconds,
-        particle_steps_per_s: sim.particles().len() as f64 * clock.step as f64 / wall_seconds.max(1e-9),
+        particle_steps_per_s: sim.particles().len() as f64 * clock.step as f64
+            / wall_seconds.max(1e-9),
         threads: rayon::current_num_threads(),
         neighbour_rebuilds: sim.neighbours().rebuilds,
         packings,
@@ -185,7 +193,8 @@ fn write_series(sim: &Simulation, out: &Path) -> Result<(), AppError> {
     let history = sim.world.resource::<ForceHistory>();
     for series in &history.walls {
         let path = out.join(ForceHistory::csv_name(series));
-        write_atomic(&path, ForceHistory::csv(series).as_bytes()).map_err(|e| io_error(&path, "write", e))?;
+        write_atomic(&path, ForceHistory::csv(series).as_bytes())
+            .map_err(|e| io_error(&path, "write", e))?;
     }
     Ok(())
 }

@@ -287,7 +287,9 @@ impl TryFrom<f64> for SafetyFactor {
         if v > 0.0 && v <= 1.0 {
             Ok(Self(v))
         } else {
-            Err(format!("safety factor {v} must lie in (0, 1]; 0.5 is a sound choice"))
+            Err(format!(
+                "safety factor {v} must lie in (0, 1]; 0.5 is a sound choice"
+            ))
         }
     }
 }
@@ -457,6 +459,14 @@ impl SceneFile {
             }
         }
         for (k, w) in s.walls.iter().enumerate() {
+            let file_safe = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+            if w.name.is_empty() || !w.name.chars().all(file_safe) {
+                return Err(self.error_at(
+                    "name",
+                    k + 1,
+                    format!("wall name \"{}\" names its output file; use letters, digits, '_' and '-' only", w.name),
+                ));
+            }
             if w.normal.length() == 0.0 {
                 return Err(self.error_at(
                     "normal",
@@ -477,7 +487,10 @@ impl SceneFile {
             return Err(self.error_at(
                 "skin_ratio",
                 0,
-                format!("skin_ratio = {} must be > 0 (0.2 is a sound choice)", o.skin_ratio),
+                format!(
+                    "skin_ratio = {} must be > 0 (0.2 is a sound choice)",
+                    o.skin_ratio
+                ),
             ));
         }
         Ok(())

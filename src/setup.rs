@@ -41,7 +41,10 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
                 format!("specimen {k} holds no particle: its particles are larger than its shape; use smaller radii or a larger shape"),
             ));
         }
-        let id = material_names.iter().position(|n| *n == sp.material).expect("checked") as u16;
+        let id = material_names
+            .iter()
+            .position(|n| *n == sp.material)
+            .expect("checked") as u16;
         let start = positions.len();
         material_ids.extend(std::iter::repeat_n(id, packing.positions.len()));
         positions.extend(packing.positions);
@@ -73,7 +76,11 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
             )
         })
         .collect();
-    let r_min = particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+    let r_min = particles
+        .radius
+        .iter()
+        .cloned()
+        .fold(f64::INFINITY, f64::min);
     let mut setup = AssemblySetup {
         dimension: dim,
         materials,

@@ -204,6 +204,8 @@ pub fn bond_forces(
                 *f = out.force;
             });
         let p = &mut *particles;
-        bonds.incidence.gather(&bonds.forces, &mut p.force, &mut p.torque);
+        bonds
+            .incidence
+            .gather(&bonds.forces, &mut p.force, &mut p.torque);
     }
 }

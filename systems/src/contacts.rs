@@ -122,12 +122,21 @@ pub fn contact_forces(
                 let kin = PairKinematics::of(p, i, j);
                 let law = materials.contact_law(p.material[i], p.material[j]);
                 let dashpot = damping.normal_dashpot(effective_mass(p, i, j), law.kn);
-                let out =
-                    frictional_contact(&kin, p.radius[i], p.radius[j], law, dashpot, c.shear, clock.dt);
+                let out = frictional_contact(
+                    &kin,
+                    p.radius[i],
+                    p.radius[j],
+                    law,
+                    dashpot,
+                    c.shear,
+                    clock.dt,
+                );
                 c.shear = out.shear;
                 *f = out.force;
             });
         let p = &mut *particles;
-        contacts.incidence.gather(&contacts.forces, &mut p.force, &mut p.torque);
+        contacts
+            .incidence
+            .gather(&contacts.forces, &mut p.force, &mut p.torque);
     }
 }

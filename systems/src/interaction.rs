@@ -24,7 +24,11 @@ impl PairKinematics {
     pub fn of(p: &Particles, i: usize, j: usize) -> Self {
         let d = p.position[j] - p.position[i];
         let distance = d.length();
-        let normal = if distance > 0.0 { d / distance } else { DVec3::X };
+        let normal = if distance > 0.0 {
+            d / distance
+        } else {
+            DVec3::X
+        };
         // Lever arms from each centre to the contact point: +r_i n and −r_j n.
         let arm_i = normal * p.radius[i];
         let arm_j = -normal * p.radius[j];

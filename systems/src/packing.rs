@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::interaction::Incidence;
-use crate::neighbours::candidate_pairs;
+use crate::neighbours::{candidate_pairs, CellGrid};
 use crate::params::Dimension;
 use crate::rng::SplitMix64;
 
@@ -165,7 +165,7 @@ pub enum PackingKind {
 /// converges in small specimens whose walls loosen the packing.
 pub fn default_solid_fraction(dim: Dimension) -> f64 {
     match dim {
-        Dimension::D2 => 0.82,
+        Dimension::D2 => 0.83,
         Dimension::D3 => 0.60,
     }
 }
@@ -176,6 +176,9 @@ pub struct PackingStats {
     pub particles: usize,
     /// 1 − (particle volume)/(region volume).
     pub porosity: f64,
+    /// Porosity of the interior, more than 2·r_max from the boundary, where the walls do not
+    /// loosen the packing: the fraction of sample points (spacing r_min/5) that no particle covers.
+    pub bulk_porosity: f64,
     /// Mean number of neighbours within the bond gap tolerance.
     pub mean_coordination: f64,
     /// Largest remaining overlap over r_min.
@@ -230,7 +233,9 @@ pub fn measure(
     let solid: f64 = radii.iter().map(|&r| dim.particle_volume(r)).sum();
     let r_min = radii.iter().cloned().fold(f64::INFINITY, f64::min);
     let r_mean = radii.iter().sum::<f64>() / radii.len().max(1) as f64;
-    let pairs = candidate_pairs(positions, radii, gap_ratio * 2.0 * r_mean, dim, |_, _| false);
+    let pairs = candidate_pairs(positions, radii, gap_ratio * 2.0 * r_mean, dim, |_, _| {
+        false
+    });
     let mut bonded = 0usize;
     let mut max_overlap = 0.0f64;
     for &[i, j] in &pairs {
@@ -244,9 +249,53 @@ pub fn measure(
     PackingStats {
         particles: positions.len(),
         porosity: 1.0 - solid / region.volume(dim),
+        bulk_porosity: bulk_porosity(dim, region, positions, radii),
         mean_coordination: 2.0 * bonded as f64 / positions.len().max(1) as f64,
         max_overlap_ratio: max_overlap.max(0.0) / r_min,
         iterations,
+    }
+}
+
+/// Uncovered fraction of a regular grid of sample points in the interior of `region`.
+fn bulk_porosity(dim: Dimension, region: &Region, positions: &[DVec3], radii: &[f64]) -> f64 {
+    let r_min = radii.iter().cloned().fold(f64::INFINITY, f64::min);
+    let r_max = radii.iter().cloned().fold(0.0, f64::max);
+    if positions.is_empty() {
+        return 1.0;
+    }
+    let grid = CellGrid::build(positions, 2.0 * r_max, dim);
+    let spacing = r_min / 5.0;
+    let (lo, hi) = region.bounds();
+    let n = ((hi - lo) / spacing).ceil().as_uvec3();
+    let nz = if dim == Dimension::D3 { n.z } else { 1 };
+    let (inside, empty) = (0..nz * n.y)
+        .into_par_iter()
+        .map(|row| {
+            let (mut inside, mut empty) = (0usize, 0usize);
+            let (k, j) = (row / n.y, row % n.y);
+            for i in 0..n.x {
+                let mut x = lo + (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * spacing;
+                if dim == Dimension::D2 {
+                    x.z = 0.0;
+                }
+                if !region.contains(x, 2.0 * r_max, dim) {
+                    continue;
+                }
+                inside += 1;
+                let mut covered = false;
+                grid.for_each_near(x, |p| {
+                    let p = p as usize;
+                    covered |= x.distance_squared(positions[p]) < radii[p] * radii[p];
+                });
+                empty += usize::from(!covered);
+            }
+            (inside, empty)
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    if inside == 0 {
+        f64::NAN
+    } else {
+        empty as f64 / inside as f64
     }
 }
 
@@ -288,37 +337,44 @@ fn random_dense(
         .collect();
 
     // Radii grow from START_SCALE to 1 over GROWTH sweeps, then relaxation continues until the
-    // largest overlap is below TOLERANCE·r_min or MAX_SWEEPS is reached.
+    // largest overlap is below TOLERANCE·r_min. Where the packing has jammed (the largest
+    // overlap fell by less than a fifth over STALL_WINDOW sweeps), the most overlapped
+    // REMOVE_FRACTION of the particles are taken out and relaxation goes on.
     const GROWTH: usize = 200;
-    const MAX_SWEEPS: usize = 20000;
     const TOLERANCE: f64 = 1e-2;
-    let skin = 0.5 * r_min;
-    let mut reference = positions.clone();
-    let mut pairs = candidate_pairs(&positions, &radii, skin, dim, |_, _| false);
-    let mut incidence = Incidence::build(positions.len(), pairs.iter().copied());
-    let d = dim.spatial_dims() as i32;
+    const STALL_WINDOW: usize = 1000;
+    const REMOVE_FRACTION: f64 = 0.002;
+    const MAX_SWEEPS: usize = 100_000;
     const MOMENTUM: f64 = 0.9;
     const STEP: f64 = 0.3;
+    let skin = 0.5 * r_min;
+    let d = dim.spatial_dims() as i32;
     let mut momentum = vec![DVec3::ZERO; positions.len()];
+    let mut reference = Vec::new();
+    let mut pairs = Vec::new();
+    let mut incidence = Incidence::default();
+    let mut window_start_worst = f64::INFINITY;
     let mut sweeps = 0;
     while sweeps < MAX_SWEEPS {
         sweeps += 1;
         let scale = (START_SCALE + (1.0 - START_SCALE) * sweeps as f64 / GROWTH as f64).min(1.0);
-        let moved_far = positions
-            .par_iter()
-            .zip(reference.par_iter())
-            .any(|(a, b)| a.distance_squared(*b) > 0.25 * skin * skin);
+        let moved_far = reference.len() != positions.len()
+            || positions
+                .par_iter()
+                .zip(reference.par_iter())
+                .any(|(a, b)| a.distance_squared(*b) > 0.25 * skin * skin);
         if moved_far {
             pairs = candidate_pairs(&positions, &radii, skin, dim, |_, _| false);
             incidence = Incidence::build(positions.len(), pairs.iter().copied());
             reference.clone_from(&positions);
         }
-        let results: Vec<(DVec3, DVec3, f64)> = (0..positions.len())
+        // Per particle: new centre, its displacement, largest and total overlap.
+        let results: Vec<(DVec3, DVec3, f64, f64)> = (0..positions.len())
             .into_par_iter()
             .map(|i| {
                 let (xi, ri) = (positions[i], scale * radii[i]);
                 let mut push = DVec3::ZERO;
-                let mut worst = 0.0f64;
+                let (mut worst, mut total) = (0.0f64, 0.0);
                 for (k, _) in incidence.of(i) {
                     let [a, b] = pairs[k];
                     let j = if a as usize == i { b } else { a } as usize;
@@ -328,6 +384,7 @@ fn random_dense(
                     let overlap = ri + rj - dist;
                     if overlap > 0.0 {
                         worst = worst.max(overlap);
+                        total += overlap;
                         let n = if dist > 0.0 { delta / dist } else { DVec3::X };
                         // Share the separation by "mass": the smaller particle moves more.
                         let wi = rj.powi(d) / (ri.powi(d) + rj.powi(d));
@@ -340,20 +397,47 @@ fn random_dense(
                     v = push * STEP;
                 }
                 let y = region.confine(xi + v, ri, dim);
-                (y, y - xi, worst)
+                (y, y - xi, worst, total)
             })
             .collect();
         let mut worst = 0.0f64;
-        for ((x, m), (y, v, w)) in positions.iter_mut().zip(momentum.iter_mut()).zip(results) {
+        for ((x, m), &(y, v, w, _)) in positions.iter_mut().zip(momentum.iter_mut()).zip(&results) {
             *x = y;
             *m = v;
             worst = worst.max(w);
         }
-        if scale >= 1.0 && worst < TOLERANCE * r_min {
+        if scale < 1.0 {
+            continue;
+        }
+        if worst < TOLERANCE * r_min {
             break;
+        }
+        if (sweeps - GROWTH).is_multiple_of(STALL_WINDOW) {
+            if worst > 0.8 * window_start_worst {
+                let remove = ((REMOVE_FRACTION * positions.len() as f64).ceil() as usize).max(1);
+                let mut order: Vec<usize> = (0..positions.len()).collect();
+                order.sort_by(|&a, &b| results[b].3.total_cmp(&results[a].3));
+                let mut drop = vec![false; positions.len()];
+                for &i in &order[..remove.min(order.len())] {
+                    drop[i] = true;
+                }
+                retain_unmarked(&mut positions, &drop);
+                retain_unmarked(&mut radii, &drop);
+                retain_unmarked(&mut momentum, &drop);
+                reference.clear();
+            }
+            window_start_worst = worst;
         }
     }
     (positions, radii, sweeps)
+}
+
+fn retain_unmarked<T>(v: &mut Vec<T>, drop: &[bool]) {
+    let mut k = 0;
+    v.retain(|_| {
+        k += 1;
+        !drop[k - 1]
+    });
 }
 
 /// Hexagonal (2D) or face-centred cubic (3D) lattice of touching particles of radius `r`,
@@ -369,7 +453,11 @@ fn lattice(dim: Dimension, region: &Region, r: f64) -> Vec<DVec3> {
             for row in 0..rows {
                 let shift = if row % 2 == 1 { r } else { 0.0 };
                 for col in 0..cols {
-                    let x = DVec3::new(lo.x + r + shift + 2.0 * r * col as f64, lo.y + r + dy * row as f64, 0.0);
+                    let x = DVec3::new(
+                        lo.x + r + shift + 2.0 * r * col as f64,
+                        lo.y + r + dy * row as f64,
+                        0.0,
+                    );
                     sites.push(x);
                 }
             }

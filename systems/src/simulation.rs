@@ -10,7 +10,7 @@ use crate::params::{Damping, Dimension, Gravity, Materials, SimClock};
 use crate::particles::Particles;
 use crate::stages::physics_schedule;
 use crate::timestep::critical_time_step;
-use crate::walls::{Wall, WallContacts, WallLoad};
+use crate::walls::{Wall, WallContacts, WallLoad, WallOrder};
 
 /// Everything needed to start a run; times and lengths in SI units.
 #[derive(Clone)]
@@ -82,9 +82,16 @@ impl Simulation {
         let assembly = world
             .spawn((setup.particles, setup.bonds, contacts, neighbours))
             .id();
-        for wall in setup.walls {
-            world.spawn((wall, WallLoad::default(), WallContacts::default()));
-        }
+        let order = setup
+            .walls
+            .into_iter()
+            .map(|wall| {
+                world
+                    .spawn((wall, WallLoad::default(), WallContacts::default()))
+                    .id()
+            })
+            .collect();
+        world.insert_resource(WallOrder(order));
         Self {
             world,
             schedule: physics_schedule(),
@@ -106,30 +113,48 @@ impl Simulation {
     }
 
     pub fn particles(&self) -> &Particles {
-        self.world.get::<Particles>(self.assembly).expect("assembly entity")
+        self.world
+            .get::<Particles>(self.assembly)
+            .expect("assembly entity")
     }
 
     pub fn particles_mut(&mut self) -> Mut<'_, Particles> {
-        self.world.get_mut::<Particles>(self.assembly).expect("assembly entity")
+        self.world
+            .get_mut::<Particles>(self.assembly)
+            .expect("assembly entity")
     }
 
     pub fn bonds(&self) -> &Bonds {
-        self.world.get::<Bonds>(self.assembly).expect("assembly entity")
+        self.world
+            .get::<Bonds>(self.assembly)
+            .expect("assembly entity")
     }
 
     pub fn contacts(&self) -> &Contacts {
-        self.world.get::<Contacts>(self.assembly).expect("assembly entity")
+        self.world
+            .get::<Contacts>(self.assembly)
+            .expect("assembly entity")
     }
 
     pub fn neighbours(&self) -> &NeighbourList {
-        self.world.get::<NeighbourList>(self.assembly).expect("assembly entity")
+        self.world
+            .get::<NeighbourList>(self.assembly)
+            .expect("assembly entity")
     }
 
     /// Every wall with its last load, in creation order.
-    pub fn walls(&mut self) -> Vec<(Wall, WallLoad)> {
-        let mut q = self.world.query::<(Entity, &Wall, &WallLoad)>();
-        let mut out: Vec<_> = q.iter(&self.world).map(|(e, w, l)| (e, w.clone(), *l)).collect();
-        out.sort_by_key(|(e, _, _)| *e);
-        out.into_iter().map(|(_, w, l)| (w, l)).collect()
+    pub fn walls(&self) -> Vec<(&Wall, WallLoad)> {
+        self.world
+            .resource::<WallOrder>()
+            .0
+            .iter()
+            .map(|&e| {
+                let w = self.world.entity(e);
+                (
+                    w.get::<Wall>().expect("wall"),
+                    *w.get::<WallLoad>().expect("wall load"),
+                )
+            })
+            .collect()
     }
 }

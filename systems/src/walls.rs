@@ -27,7 +27,13 @@ pub struct Wall {
 }
 
 impl Wall {
-    pub fn new(name: impl Into<String>, origin: DVec3, normal: DVec3, velocity: DVec3, law: ContactLaw) -> Self {
+    pub fn new(
+        name: impl Into<String>,
+        origin: DVec3,
+        normal: DVec3,
+        velocity: DVec3,
+        law: ContactLaw,
+    ) -> Self {
         Self {
             name: name.into(),
             origin,
@@ -47,6 +53,10 @@ pub struct WallLoad {
     pub moment: DVec3,
     pub contacts: usize,
 }
+
+/// The wall entities in the order the scene lists them.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct WallOrder(pub Vec<Entity>);
 
 /// Tangential displacement history of every particle against one wall, indexed by slot.
 #[derive(Component, Clone, Debug, Default)]

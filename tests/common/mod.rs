@@ -1,0 +1,91 @@
+//! Small hand-made assemblies for the physics tests.
+#![allow(dead_code)]
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+
+use rockcut_systems::bonds::{Bond, BondLaw, Bonds};
+use rockcut_systems::params::{Damping, Dimension, Material, Materials};
+use rockcut_systems::particles::Particles;
+use rockcut_systems::walls::Wall;
+use rockcut_systems::{AssemblySetup, Simulation};
+
+pub const DENSITY: f64 = 2650.0;
+
+pub fn material(kn: f64, kt: f64, friction: f64) -> Material {
+    Material {
+        density: DENSITY,
+        kn,
+        kt,
+        rn: 1e30,
+        rt: 1e30,
+        friction,
+    }
+}
+
+/// Particles at the given centres and radii, all of `mat`, optionally bonded pairwise as
+/// listed (unstressed at their current distance), with no walls and no damping.
+pub fn assembly(
+    dim: Dimension,
+    mat: Material,
+    centres: &[DVec3],
+    radii: &[f64],
+    bonded: &[(u32, u32, BondLaw)],
+    walls: Vec<Wall>,
+    dt: f64,
+) -> Simulation {
+    let materials = Materials::new(vec![mat]);
+    let particles = Particles::new(
+        dim,
+        centres.to_vec(),
+        radii.to_vec(),
+        vec![0; centres.len()],
+        &materials.list,
+    );
+    let list = bonded
+        .iter()
+        .map(|&(i, j, law)| Bond {
+            i,
+            j,
+            rest_length: centres[i as usize].distance(centres[j as usize]),
+            law,
+            shear: DVec3::ZERO,
+            intact: true,
+        })
+        .collect();
+    let bonds = Bonds::new(centres.len(), list);
+    Simulation::new(AssemblySetup {
+        dimension: dim,
+        materials,
+        particles,
+        bonds,
+        walls,
+        damping: Damping::None,
+        gravity: DVec3::ZERO,
+        skin: 0.2 * radii.iter().cloned().fold(f64::INFINITY, f64::min),
+        dt,
+    })
+}
+
+/// Runs one system once on the simulation's world.
+pub fn run_once<M>(sim: &mut Simulation, system: impl IntoSystem<(), (), M>) {
+    use bevy_ecs::system::RunSystemOnce;
+    sim.world.run_system_once(system).expect("system runs");
+}
+
+pub fn assert_close(actual: f64, expected: f64, rel: f64, what: &str) {
+    let err = (actual - expected).abs();
+    assert!(
+        err <= rel * expected.abs().max(1e-300),
+        "{what}: got {actual:e}, expected {expected:e} (relative error {:e} > {rel:e})",
+        err / expected.abs().max(1e-300)
+    );
+}
+
+pub fn assert_vec_close(actual: DVec3, expected: DVec3, rel: f64, what: &str) {
+    let err = (actual - expected).length();
+    assert!(
+        err <= rel * expected.length().max(1e-300),
+        "{what}: got {actual}, expected {expected}"
+    );
+}

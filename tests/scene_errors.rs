@@ -1,0 +1,179 @@
+//! Bad scene files give errors that name the file, the line and column, and the fix.
+
+use std::path::Path;
+
+use rockcut::scene::{SceneError, SceneFile};
+use rockcut::setup::prepare;
+
+const GOOD: &str = include_str!("scenes/small_compression_2d.ron");
+
+fn parse(text: &str) -> Result<SceneFile, SceneError> {
+    SceneFile::parse(Path::new("bad.ron"), text.to_owned())
+}
+
+/// The error for `text` with `from` replaced by `to`, checked to point at `line`.
+fn error(from: &str, to: &str, line: usize) -> String {
+    assert!(GOOD.contains(from), "test fixture lacks {from:?}");
+    let text = GOOD.replacen(from, to, 1);
+    let err = match parse(&text) {
+        Err(e) => e,
+        Ok(file) => match prepare(&file) {
+            Err(e) => e,
+            Ok(_) => panic!("{to:?} was accepted"),
+        },
+    };
+    let shown = err.to_string();
+    assert!(shown.starts_with("bad.ron:"), "{shown}");
+    assert_eq!(err.line, line, "{shown}");
+    assert!(err.column > 0, "{shown}");
+    shown
+}
+
+fn line_of(needle: &str) -> usize {
+    GOOD.lines()
+        .position(|l| l.contains(needle))
+        .expect("needle")
+        + 1
+}
+
+#[test]
+fn the_good_scene_parses() {
+    let file = parse(GOOD).unwrap();
+    assert_eq!(file.scene.name, "small_compression_2d");
+}
+
+#[test]
+fn unknown_field_is_named_with_a_fix() {
+    let e = error(
+        "friction: 0.5)",
+        "friction: 0.5, colour: 3)",
+        line_of("\"sandstone\": (density"),
+    );
+    assert!(
+        e.contains("colour") && e.contains("remove it or correct its spelling"),
+        "{e}"
+    );
+}
+
+#[test]
+fn missing_field_is_named_with_a_fix() {
+    let e = error("kt: 0.3222e10, ", "", line_of("\"sandstone\": (density"));
+    assert!(e.contains("kt") && e.contains("add the field"), "{e}");
+}
+
+#[test]
+fn negative_radius_is_rejected_where_it_stands() {
+    let e = error(
+        "r_min: 0.25e-3",
+        "r_min: -0.25e-3",
+        line_of("packing: Random"),
+    );
+    assert!(
+        e.contains("-0.00025") && e.contains("greater than 0"),
+        "{e}"
+    );
+}
+
+#[test]
+fn r_min_above_r_max_says_swap_them() {
+    let e = error(
+        "r_min: 0.25e-3, r_max: 0.375e-3",
+        "r_min: 0.375e-3, r_max: 0.25e-3",
+        line_of("packing: Random"),
+    );
+    assert!(e.contains("swap them"), "{e}");
+}
+
+#[test]
+fn negative_kt_is_rejected() {
+    let e = error(
+        "kt: 0.3222e10",
+        "kt: -1.0",
+        line_of("\"sandstone\": (density"),
+    );
+    assert!(e.contains("at least 0"), "{e}");
+}
+
+#[test]
+fn unknown_material_lists_the_known_ones() {
+    let e = error(
+        "material: \"sandstone\"",
+        "material: \"granite\"",
+        line_of("material: \"sandstone\""),
+    );
+    assert!(
+        e.contains("\"granite\"") && e.contains("\"sandstone\""),
+        "{e}"
+    );
+}
+
+#[test]
+fn dt_above_the_critical_step_gives_the_limit() {
+    let e = error(
+        "dt: Auto(safety: 0.5)",
+        "dt: Fixed(1.0e-5)",
+        line_of("dt: Auto"),
+    );
+    assert!(
+        e.contains("exceeds the critical time step") && e.contains("Auto(safety: 0.5)"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_safety_factor_and_damping_are_rejected() {
+    let e = error("safety: 0.5", "safety: 1.5", line_of("dt: Auto"));
+    assert!(e.contains("(0, 1]"), "{e}");
+    let e = error(
+        "coefficient: 0.7",
+        "coefficient: 1.2",
+        line_of("damping: Local"),
+    );
+    assert!(e.contains("[0, 1)"), "{e}");
+}
+
+#[test]
+fn inverted_box_and_zero_normal_are_rejected() {
+    let e = error(
+        "max: (0.01, 0.02, 0.0)",
+        "max: (-0.01, 0.02, 0.0)",
+        line_of("shape: Box"),
+    );
+    assert!(e.contains("must exceed min"), "{e}");
+    let e = error(
+        "normal: (0.0, 1.0, 0.0)",
+        "normal: (0.0, 0.0, 0.0)",
+        line_of("normal: (0.0, 1.0, 0.0)"),
+    );
+    assert!(e.contains("zero normal"), "{e}");
+}
+
+#[test]
+fn wall_names_must_be_usable_as_file_names() {
+    let e = error(
+        "name: \"top\"",
+        "name: \"top/../x\"",
+        line_of("name: \"top\""),
+    );
+    assert!(e.contains("letters, digits"), "{e}");
+}
+
+#[test]
+fn syntax_errors_point_at_the_place() {
+    let e = error(
+        "density: 2650.0",
+        "density: 26x50.0",
+        line_of("\"sandstone\": (density"),
+    );
+    assert!(e.contains("bad.ron:"), "{e}");
+}
+
+#[test]
+fn a_missing_file_is_named() {
+    let err = SceneFile::load(Path::new("no/such/scene.ron")).unwrap_err();
+    assert!(
+        err.to_string()
+            .starts_with("no/such/scene.ron: cannot read"),
+        "{err}"
+    );
+}
