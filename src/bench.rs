@@ -136,16 +136,22 @@ pub fn bonded_block(dim: Dimension, n: usize, seed: u64) -> (AssemblySetup, f64)
     (setup, pack_seconds)
 }
 
-/// Steps per second of `sim` over `steps` steps after a short warm-up.
+/// Steps per second of `sim`: the best of five batches of `steps`/5 steps after a short
+/// warm-up, since the rate on a shared machine varies from batch to batch.
 fn steps_per_second(sim: &mut Simulation, steps: usize) -> f64 {
     for _ in 0..5 {
         sim.step();
     }
-    let started = Instant::now();
-    for _ in 0..steps {
-        sim.step();
-    }
-    steps as f64 / started.elapsed().as_secs_f64()
+    let batch = (steps / 5).max(1);
+    (0..5)
+        .map(|_| {
+            let started = Instant::now();
+            for _ in 0..batch {
+                sim.step();
+            }
+            batch as f64 / started.elapsed().as_secs_f64()
+        })
+        .fold(0.0, f64::max)
 }
 
 fn pool(threads: usize) -> Result<rayon::ThreadPool, AppError> {
@@ -167,7 +173,7 @@ pub fn run(sizes: &[usize], threads: &[usize], json: bool) -> Result<(), AppErro
         }
     };
     say(format!(
-        "rockcut bench on {cores} cores (bonded blocks under platen compression, r = 1–1.5 mm)"
+        "rockcut bench on {cores} cores: bonded blocks under platen compression, r = 1–1.5 mm, best of 5 batches"
     ));
     say(format!(
         "{:>3} {:>9} {:>8} {:>8} {:>11} {:>22}",

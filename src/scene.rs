@@ -323,7 +323,7 @@ impl Default for OutputSpec {
     fn default() -> Self {
         Self {
             force_interval: 10,
-            rerun_interval: 200,
+            rerun_interval: 500,
             color_by: ColorBy::Damage,
             skin_ratio: 0.2,
         }

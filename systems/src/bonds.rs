@@ -59,19 +59,12 @@ pub struct BondOutcome {
 /// as soon as Fn > Rn or |F_t| > Rt, and from that step on the pair is a frictional contact.
 /// Compression is not limited. `dashpot` is the optional normal damping coefficient (N·s/m).
 #[inline]
-pub fn bond_law(
-    kin: &PairKinematics,
-    bond: &Bond,
-    r_i: f64,
-    r_j: f64,
-    dashpot: f64,
-    dt: f64,
-) -> BondOutcome {
+pub fn bond_law(kin: &PairKinematics, bond: &Bond, dashpot: f64, dt: f64) -> BondOutcome {
     let un = kin.distance - bond.rest_length;
     let elastic_normal = bond.law.kn * un;
     let shear = advance_shear(bond.shear, kin.normal, kin.relative_velocity, dt);
     let tangential = bond.law.kt * shear;
-    if elastic_normal > bond.law.rn || tangential.length() > bond.law.rt {
+    if elastic_normal > bond.law.rn || tangential.length_squared() > bond.law.rt * bond.law.rt {
         return BondOutcome {
             force: PairForce::default(),
             shear: DVec3::ZERO,
@@ -80,7 +73,7 @@ pub fn bond_law(
     }
     let normal_force = elastic_normal + dashpot * kin.normal_velocity();
     BondOutcome {
-        force: PairForce::new(kin, normal_force, tangential, r_i, r_j),
+        force: PairForce::new(kin, normal_force, tangential),
         shear,
         intact: true,
     }
@@ -176,13 +169,14 @@ pub fn bond_forces(
         let Bonds { list, forces, .. } = &mut *bonds;
         list.par_iter_mut()
             .zip(forces.par_iter_mut())
+            .with_min_len(256)
             .for_each(|(bond, f)| {
                 let (i, j) = (bond.i as usize, bond.j as usize);
                 let kin = PairKinematics::of(p, i, j);
-                let m_eff = effective_mass(p, i, j);
+                let m_eff = || effective_mass(p, i, j);
                 if bond.intact {
                     let dashpot = damping.normal_dashpot(m_eff, bond.law.kn);
-                    let out = bond_law(&kin, bond, p.radius[i], p.radius[j], dashpot, clock.dt);
+                    let out = bond_law(&kin, bond, dashpot, clock.dt);
                     bond.shear = out.shear;
                     bond.intact = out.intact;
                     if out.intact {
@@ -206,6 +200,6 @@ pub fn bond_forces(
         let p = &mut *particles;
         bonds
             .incidence
-            .gather(&bonds.forces, &mut p.force, &mut p.torque);
+            .gather(&bonds.forces, &p.radius, &mut p.force, &mut p.torque);
     }
 }

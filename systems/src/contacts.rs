@@ -49,7 +49,7 @@ pub fn frictional_contact(
         shear *= if trial > 0.0 { limit / trial } else { 0.0 };
     }
     ContactOutcome {
-        force: PairForce::new(kin, normal_force, law.kt * shear, r_i, r_j),
+        force: PairForce::new(kin, normal_force, law.kt * shear),
         shear,
         sliding,
     }
@@ -117,11 +117,12 @@ pub fn contact_forces(
         let Contacts { list, forces, .. } = &mut *contacts;
         list.par_iter_mut()
             .zip(forces.par_iter_mut())
+            .with_min_len(256)
             .for_each(|(c, f)| {
                 let (i, j) = (c.i as usize, c.j as usize);
                 let kin = PairKinematics::of(p, i, j);
                 let law = materials.contact_law(p.material[i], p.material[j]);
-                let dashpot = damping.normal_dashpot(effective_mass(p, i, j), law.kn);
+                let dashpot = damping.normal_dashpot(|| effective_mass(p, i, j), law.kn);
                 let out = frictional_contact(
                     &kin,
                     p.radius[i],
@@ -137,6 +138,6 @@ pub fn contact_forces(
         let p = &mut *particles;
         contacts
             .incidence
-            .gather(&contacts.forces, &mut p.force, &mut p.torque);
+            .gather(&contacts.forces, &p.radius, &mut p.force, &mut p.torque);
     }
 }

@@ -25,15 +25,14 @@ impl PairKinematics {
         let d = p.position[j] - p.position[i];
         let distance = d.length();
         let normal = if distance > 0.0 {
-            d / distance
+            d * (1.0 / distance)
         } else {
             DVec3::X
         };
-        // Lever arms from each centre to the contact point: +r_i n and −r_j n.
-        let arm_i = normal * p.radius[i];
-        let arm_j = -normal * p.radius[j];
-        let relative_velocity = (p.velocity[j] + p.angular_velocity[j].cross(arm_j))
-            - (p.velocity[i] + p.angular_velocity[i].cross(arm_i));
+        // Surface velocities at the contact point, with lever arms +r_i n and −r_j n:
+        // (v_j + ω_j × (−r_j n)) − (v_i + ω_i × r_i n) = v_j − v_i − (r_i ω_i + r_j ω_j) × n.
+        let spin = p.angular_velocity[i] * p.radius[i] + p.angular_velocity[j] * p.radius[j];
+        let relative_velocity = p.velocity[j] - p.velocity[i] - spin.cross(normal);
         Self {
             normal,
             distance,
@@ -49,19 +48,14 @@ impl PairKinematics {
 }
 
 /// Advances the tangential relative displacement u_t of a pair by one step: the stored vector is
-/// first rotated into the current tangent plane (keeping its length), then the tangential part of
-/// the relative velocity times Δt is added.
+/// projected onto the current tangent plane (it follows the rotation of the pair; the length it
+/// loses is of second order in the rotation per step), then the tangential part of the relative
+/// velocity times Δt is added.
 #[inline]
 pub fn advance_shear(shear: DVec3, normal: DVec3, relative_velocity: DVec3, dt: f64) -> DVec3 {
-    let projected = shear - normal * shear.dot(normal);
-    let len = projected.length();
-    let rotated = if len > 0.0 {
-        projected * (shear.length() / len)
-    } else {
-        projected
-    };
-    let tangential_velocity = relative_velocity - normal * relative_velocity.dot(normal);
-    rotated + tangential_velocity * dt
+    // Projecting the sum is projecting each term: P(u) + P(v)·Δt = P(u + v·Δt).
+    let advanced = shear + relative_velocity * dt;
+    advanced - normal * advanced.dot(normal)
 }
 
 /// Reduced mass of a pair (kg).
@@ -70,35 +64,32 @@ pub fn effective_mass(p: &Particles, i: usize, j: usize) -> f64 {
     p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j])
 }
 
-/// Force and torques a pair interaction exerts; j receives −`on_i`.
+/// Force and torques a pair interaction exerts; j receives −`on_i`. Both lever arms lie along the
+/// normal (r_i n and −r_j n), so the torques are r_i·(n × F_t) on i and r_j·(n × F_t) on j.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PairForce {
     /// Force on particle i (N).
     pub on_i: DVec3,
-    /// Torque on particle i about its centre (N·m).
-    pub torque_i: DVec3,
-    /// Torque on particle j about its centre (N·m).
-    pub torque_j: DVec3,
+    /// n × F_t: the torque per metre of lever arm (N).
+    pub moment_per_radius: DVec3,
 }
 
 impl PairForce {
     /// A pair force from its normal part `normal_force` (positive = tension, pulling i towards j)
     /// and its tangential part `tangential_on_i` (force on i), applied at the contact point.
     #[inline]
-    pub fn new(
-        kin: &PairKinematics,
-        normal_force: f64,
-        tangential_on_i: DVec3,
-        r_i: f64,
-        r_j: f64,
-    ) -> Self {
-        let on_i = kin.normal * normal_force + tangential_on_i;
-        // Torque = lever arm × force: arm_i = r_i n with force F, arm_j = −r_j n with force −F.
+    pub fn new(kin: &PairKinematics, normal_force: f64, tangential_on_i: DVec3) -> Self {
         Self {
-            on_i,
-            torque_i: (kin.normal * r_i).cross(tangential_on_i),
-            torque_j: (kin.normal * r_j).cross(tangential_on_i),
+            on_i: kin.normal * normal_force + tangential_on_i,
+            moment_per_radius: kin.normal.cross(tangential_on_i),
         }
+    }
+
+    /// Torque on a particle of radius `r` on either side: lever arm × force, with arm_i = r_i n
+    /// and force F on i, arm_j = −r_j n and force −F on j (N·m).
+    #[inline]
+    pub fn torque(&self, r: f64) -> DVec3 {
+        self.moment_per_radius * r
     }
 }
 
@@ -142,22 +133,33 @@ impl Incidence {
 
     /// Adds every pair force to the force and torque of its two particles, in parallel over
     /// particles and in a fixed order, so that results do not depend on the thread count.
-    pub fn gather(&self, pair_forces: &[PairForce], force: &mut [DVec3], torque: &mut [DVec3]) {
+    pub fn gather(
+        &self,
+        pair_forces: &[PairForce],
+        radius: &[f64],
+        force: &mut [DVec3],
+        torque: &mut [DVec3],
+    ) {
         force
             .par_iter_mut()
             .zip(torque.par_iter_mut())
             .enumerate()
+            .with_min_len(512)
             .for_each(|(i, (f, t))| {
+                if self.offsets[i] == self.offsets[i + 1] {
+                    return;
+                }
+                let mut moment = DVec3::ZERO;
                 for (k, side) in self.of(i) {
                     let pf = &pair_forces[k];
                     if side == 0 {
                         *f += pf.on_i;
-                        *t += pf.torque_i;
                     } else {
                         *f -= pf.on_i;
-                        *t += pf.torque_j;
                     }
+                    moment += pf.moment_per_radius;
                 }
+                *t += moment * radius[i];
             });
     }
 }

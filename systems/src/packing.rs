@@ -213,12 +213,45 @@ pub fn pack(dim: Dimension, region: &Region, kind: &PackingKind, gap_ratio: f64)
             (x, r, 0)
         }
     };
+    let (positions, radii) = spatially_ordered(positions, radii);
     let stats = measure(dim, region, &positions, &radii, gap_ratio, iterations);
     Packing {
         positions,
         radii,
         stats,
     }
+}
+
+/// Reorders particles along a Morton (Z-order) curve over cells of one particle diameter, so that
+/// neighbours in space are neighbours in memory: the bond and contact loops then read particle
+/// state from cache instead of from random places in memory.
+fn spatially_ordered(positions: Vec<DVec3>, radii: Vec<f64>) -> (Vec<DVec3>, Vec<f64>) {
+    let cell = 2.0 * radii.iter().cloned().fold(0.0, f64::max);
+    if positions.is_empty() || cell <= 0.0 {
+        return (positions, radii);
+    }
+    let lo = positions
+        .iter()
+        .fold(DVec3::splat(f64::MAX), |a, &b| a.min(b));
+    let spread = |mut v: u64| {
+        // Spreads the low 21 bits of v so that two zero bits separate each.
+        v &= 0x1f_ffff;
+        v = (v | (v << 32)) & 0x1f00000000ffff;
+        v = (v | (v << 16)) & 0x1f0000ff0000ff;
+        v = (v | (v << 8)) & 0x100f00f00f00f00f;
+        v = (v | (v << 4)) & 0x10c30c30c30c30c3;
+        (v | (v << 2)) & 0x1249249249249249
+    };
+    let key = |x: DVec3| {
+        let c = ((x - lo) / cell).floor().as_u64vec3();
+        spread(c.x) | (spread(c.y) << 1) | (spread(c.z) << 2)
+    };
+    let mut order: Vec<usize> = (0..positions.len()).collect();
+    order.sort_by_key(|&i| (key(positions[i]), i));
+    (
+        order.iter().map(|&i| positions[i]).collect(),
+        order.iter().map(|&i| radii[i]).collect(),
+    )
 }
 
 /// Porosity, coordination and overlap of a packing.
@@ -342,14 +375,20 @@ fn random_dense(
     // REMOVE_FRACTION of the particles are taken out and relaxation goes on.
     const GROWTH: usize = 200;
     const TOLERANCE: f64 = 1e-2;
-    const STALL_WINDOW: usize = 1000;
+    const STALL_WINDOW: usize = 400;
     const REMOVE_FRACTION: f64 = 0.002;
     const MAX_SWEEPS: usize = 100_000;
     const MOMENTUM: f64 = 0.9;
     const STEP: f64 = 0.3;
     let skin = 0.5 * r_min;
-    let d = dim.spatial_dims() as i32;
     let mut momentum = vec![DVec3::ZERO; positions.len()];
+    let particle_volumes = |radii: &[f64]| {
+        radii
+            .iter()
+            .map(|&r| dim.particle_volume(r))
+            .collect::<Vec<_>>()
+    };
+    let mut volume = particle_volumes(&radii);
     let mut reference = Vec::new();
     let mut pairs = Vec::new();
     let mut incidence = Incidence::default();
@@ -387,7 +426,7 @@ fn random_dense(
                         total += overlap;
                         let n = if dist > 0.0 { delta / dist } else { DVec3::X };
                         // Share the separation by "mass": the smaller particle moves more.
-                        let wi = rj.powi(d) / (ri.powi(d) + rj.powi(d));
+                        let wi = volume[j] / (volume[i] + volume[j]);
                         push -= n * (overlap * wi);
                     }
                 }
@@ -424,6 +463,7 @@ fn random_dense(
                 retain_unmarked(&mut positions, &drop);
                 retain_unmarked(&mut radii, &drop);
                 retain_unmarked(&mut momentum, &drop);
+                volume = particle_volumes(&radii);
                 reference.clear();
             }
             window_start_worst = worst;

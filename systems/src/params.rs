@@ -122,11 +122,12 @@ pub enum Damping {
 }
 
 impl Damping {
-    /// Normal dashpot coefficient for a pair of effective mass `m_eff` and stiffness `kn`.
+    /// Normal dashpot coefficient for a pair of effective mass `m_eff()` and stiffness `kn`
+    /// (the mass is only computed for viscous damping).
     #[inline]
-    pub fn normal_dashpot(&self, m_eff: f64, kn: f64) -> f64 {
+    pub fn normal_dashpot(&self, m_eff: impl FnOnce() -> f64, kn: f64) -> f64 {
         match *self {
-            Damping::Viscous { ratio } => 2.0 * ratio * (m_eff * kn).sqrt(),
+            Damping::Viscous { ratio } => 2.0 * ratio * (m_eff() * kn).sqrt(),
             _ => 0.0,
         }
     }

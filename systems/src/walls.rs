@@ -101,7 +101,9 @@ pub fn wall_forces(
                     let (x, r) = (position[i], radius[i]);
                     let distance = (x - wall.point).dot(wall.normal);
                     if distance >= r {
-                        *shear = DVec3::ZERO;
+                        if *shear != DVec3::ZERO {
+                            *shear = DVec3::ZERO;
+                        }
                         return (DVec3::ZERO, DVec3::ZERO, 0usize);
                     }
                     // The wall plays particle j with zero radius, on the far side of −normal.
@@ -113,15 +115,14 @@ pub fn wall_forces(
                         relative_velocity: wall.velocity
                             - (velocity[i] + angular_velocity[i].cross(arm)),
                     };
-                    let dashpot = damping.normal_dashpot(mass[i], wall.law.kn);
+                    let dashpot = damping.normal_dashpot(|| mass[i], wall.law.kn);
                     let out =
                         frictional_contact(&kin, r, 0.0, &wall.law, dashpot, *shear, clock.dt);
                     *shear = out.shear;
                     *f += out.force.on_i;
-                    *t += out.force.torque_i;
-                    let contact_point = x + arm;
+                    *t += out.force.torque(r);
                     let on_wall = -out.force.on_i;
-                    (on_wall, (contact_point - wall.point).cross(on_wall), 1)
+                    (on_wall, (x + arm - wall.point).cross(on_wall), 1)
                 })
                 .reduce(
                     || (DVec3::ZERO, DVec3::ZERO, 0),
