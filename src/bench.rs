@@ -103,6 +103,7 @@ pub fn bonded_block(dim: Dimension, n: usize, seed: u64) -> (AssemblySetup, f64)
     );
     let bonds = Bonds::new(
         count,
+        Bonds::material_laws(&materials.list),
         bond_range(dim, &particles, &materials, 0..count, 0.05),
     );
     let law = ContactLaw {

@@ -57,7 +57,11 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
     for (range, gap) in ranges {
         bond_list.extend(bond_range(dim, &particles, &materials, range, gap));
     }
-    let bonds = Bonds::new(particles.len(), bond_list);
+    let bonds = Bonds::new(
+        particles.len(),
+        Bonds::material_laws(&materials.list),
+        bond_list,
+    );
 
     let walls = scene
         .walls

@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use crate::contacts::frictional_contact;
 use crate::interaction::{advance_shear, effective_mass, Incidence, PairForce, PairKinematics};
-use crate::params::{Damping, Material, Materials, SimClock};
+use crate::params::{Damping, Dimension, Material, Materials, SimClock};
 use crate::particles::Particles;
 
 /// Stiffness and strength of one bond (SI; 2D per m of thickness).
@@ -40,7 +40,8 @@ pub struct Bond {
     pub j: u32,
     /// Centre distance at bonding (m): the bond is unstressed there.
     pub rest_length: f64,
-    pub law: BondLaw,
+    /// Index into [`Bonds::laws`].
+    pub law: u16,
     /// Tangential relative displacement u_t (m); after breaking, the contact's history.
     pub shear: DVec3,
     pub intact: bool,
@@ -59,12 +60,18 @@ pub struct BondOutcome {
 /// as soon as Fn > Rn or |F_t| > Rt, and from that step on the pair is a frictional contact.
 /// Compression is not limited. `dashpot` is the optional normal damping coefficient (N·s/m).
 #[inline]
-pub fn bond_law(kin: &PairKinematics, bond: &Bond, dashpot: f64, dt: f64) -> BondOutcome {
+pub fn bond_law(
+    kin: &PairKinematics,
+    bond: &Bond,
+    law: &BondLaw,
+    dashpot: f64,
+    dt: f64,
+) -> BondOutcome {
     let un = kin.distance - bond.rest_length;
-    let elastic_normal = bond.law.kn * un;
+    let elastic_normal = law.kn * un;
     let shear = advance_shear(bond.shear, kin.normal, kin.relative_velocity, dt);
-    let tangential = bond.law.kt * shear;
-    if elastic_normal > bond.law.rn || tangential.length_squared() > bond.law.rt * bond.law.rt {
+    let tangential = law.kt * shear;
+    if elastic_normal > law.rn || tangential.length_squared() > law.rt * law.rt {
         return BondOutcome {
             force: PairForce::default(),
             shear: DVec3::ZERO,
@@ -79,22 +86,36 @@ pub fn bond_law(kin: &PairKinematics, bond: &Bond, dashpot: f64, dt: f64) -> Bon
     }
 }
 
-/// All bonds of an assembly, their last forces and, per particle, its bonded partners.
+/// All bonds of an assembly, the laws they use, their last forces and, per particle, its bonds.
 #[derive(Component, Clone, Debug, Default)]
 pub struct Bonds {
+    /// The distinct bond laws; a bond refers to one by index (a few laws serve many bonds, which
+    /// keeps each bond small and the bond loop's memory traffic low).
+    pub laws: Vec<BondLaw>,
     pub list: Vec<Bond>,
     pub forces: Vec<PairForce>,
     pub incidence: Incidence,
 }
 
 impl Bonds {
-    pub fn new(particle_count: usize, list: Vec<Bond>) -> Self {
+    pub fn new(particle_count: usize, laws: Vec<BondLaw>, list: Vec<Bond>) -> Self {
+        assert!(list.iter().all(|b| (b.law as usize) < laws.len()));
         let incidence = Incidence::build(particle_count, list.iter().map(|b| [b.i, b.j]));
         Self {
+            laws,
             forces: vec![PairForce::default(); list.len()],
             list,
             incidence,
         }
+    }
+
+    /// The law table of every pair of `materials`: bonds between materials a and b use entry
+    /// a·n + b.
+    pub fn material_laws(materials: &[Material]) -> Vec<BondLaw> {
+        materials
+            .iter()
+            .flat_map(|a| materials.iter().map(move |b| BondLaw::between(a, b)))
+            .collect()
     }
 
     pub fn intact_count(&self) -> usize {
@@ -129,10 +150,11 @@ impl Bonds {
 }
 
 /// Bonds every pair of particles in `candidates` whose surface gap is at most
-/// `gap_ratio`·(r_i + r_j)/2; the bond is unstressed at the distance it is made at.
+/// `gap_ratio`·(r_i + r_j)/2; the bond is unstressed at the distance it is made at and uses the
+/// [`Bonds::material_laws`] entry of its two materials (`material_count` of them).
 pub fn bond_neighbours(
     p: &Particles,
-    materials: &[Material],
+    material_count: usize,
     candidates: &[[u32; 2]],
     gap_ratio: f64,
 ) -> Vec<Bond> {
@@ -146,10 +168,7 @@ pub fn bond_neighbours(
                 i,
                 j,
                 rest_length: d,
-                law: BondLaw::between(
-                    &materials[p.material[a] as usize],
-                    &materials[p.material[b] as usize],
-                ),
+                law: (p.material[a] as usize * material_count + p.material[b] as usize) as u16,
                 shear: DVec3::ZERO,
                 intact: true,
             })
@@ -162,21 +181,26 @@ pub fn bond_forces(
     clock: Res<SimClock>,
     damping: Res<Damping>,
     materials: Res<Materials>,
+    dim: Res<Dimension>,
     mut assembly: Query<(&mut Particles, &mut Bonds)>,
 ) {
+    let planar = *dim == Dimension::D2;
     for (mut particles, mut bonds) in &mut assembly {
         let p = &*particles;
-        let Bonds { list, forces, .. } = &mut *bonds;
+        let Bonds {
+            laws, list, forces, ..
+        } = &mut *bonds;
         list.par_iter_mut()
             .zip(forces.par_iter_mut())
             .with_min_len(256)
             .for_each(|(bond, f)| {
                 let (i, j) = (bond.i as usize, bond.j as usize);
-                let kin = PairKinematics::of(p, i, j);
+                let kin = PairKinematics::between(p, i, j, planar);
                 let m_eff = || effective_mass(p, i, j);
                 if bond.intact {
-                    let dashpot = damping.normal_dashpot(m_eff, bond.law.kn);
-                    let out = bond_law(&kin, bond, dashpot, clock.dt);
+                    let law = &laws[bond.law as usize];
+                    let dashpot = damping.normal_dashpot(m_eff, law.kn);
+                    let out = bond_law(&kin, bond, law, dashpot, clock.dt);
                     bond.shear = out.shear;
                     bond.intact = out.intact;
                     if out.intact {

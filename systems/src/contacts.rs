@@ -6,7 +6,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::interaction::{advance_shear, effective_mass, Incidence, PairForce, PairKinematics};
-use crate::params::{ContactLaw, Damping, Materials, SimClock};
+use crate::params::{ContactLaw, Damping, Dimension, Materials, SimClock};
 use crate::particles::Particles;
 
 /// Result of the frictional contact law for one step.
@@ -92,17 +92,6 @@ impl Contacts {
         self.forces = vec![PairForce::default(); list.len()];
         self.list = list;
     }
-
-    /// Pairs currently touching.
-    pub fn touching(&self, p: &Particles) -> usize {
-        self.list
-            .iter()
-            .filter(|c| {
-                let (i, j) = (c.i as usize, c.j as usize);
-                p.position[i].distance(p.position[j]) < p.radius[i] + p.radius[j]
-            })
-            .count()
-    }
 }
 
 /// Forces stage: frictional contact forces of all unbonded candidate pairs.
@@ -110,8 +99,10 @@ pub fn contact_forces(
     clock: Res<SimClock>,
     damping: Res<Damping>,
     materials: Res<Materials>,
+    dim: Res<Dimension>,
     mut assembly: Query<(&mut Particles, &mut Contacts)>,
 ) {
+    let planar = *dim == Dimension::D2;
     for (mut particles, mut contacts) in &mut assembly {
         let p = &*particles;
         let Contacts { list, forces, .. } = &mut *contacts;
@@ -120,7 +111,7 @@ pub fn contact_forces(
             .with_min_len(256)
             .for_each(|(c, f)| {
                 let (i, j) = (c.i as usize, c.j as usize);
-                let kin = PairKinematics::of(p, i, j);
+                let kin = PairKinematics::between(p, i, j, planar);
                 let law = materials.contact_law(p.material[i], p.material[j]);
                 let dashpot = damping.normal_dashpot(|| effective_mass(p, i, j), law.kn);
                 let out = frictional_contact(

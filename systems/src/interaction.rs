@@ -40,6 +40,39 @@ impl PairKinematics {
         }
     }
 
+    /// [`PairKinematics::of`] for discs in the x–y plane, spinning about z only: the same
+    /// result with the z arithmetic left out.
+    #[inline]
+    pub fn of_planar(p: &Particles, i: usize, j: usize) -> Self {
+        let (xi, xj) = (p.position[i], p.position[j]);
+        let (dx, dy) = (xj.x - xi.x, xj.y - xi.y);
+        let distance = (dx * dx + dy * dy).sqrt();
+        let (nx, ny) = if distance > 0.0 {
+            let inv = 1.0 / distance;
+            (dx * inv, dy * inv)
+        } else {
+            (1.0, 0.0)
+        };
+        // spin ẑ × n = (−spin·n_y, spin·n_x, 0).
+        let spin = p.angular_velocity[i].z * p.radius[i] + p.angular_velocity[j].z * p.radius[j];
+        let (vi, vj) = (p.velocity[i], p.velocity[j]);
+        Self {
+            normal: DVec3::new(nx, ny, 0.0),
+            distance,
+            relative_velocity: DVec3::new(vj.x - vi.x + spin * ny, vj.y - vi.y - spin * nx, 0.0),
+        }
+    }
+
+    /// The kinematics of a pair in `dim` dimensions.
+    #[inline]
+    pub fn between(p: &Particles, i: usize, j: usize, planar: bool) -> Self {
+        if planar {
+            Self::of_planar(p, i, j)
+        } else {
+            Self::of(p, i, j)
+        }
+    }
+
     /// Normal relative velocity (m/s), positive when the particles separate.
     #[inline]
     pub fn normal_velocity(&self) -> f64 {

@@ -50,7 +50,7 @@ impl Dimension {
 }
 
 /// Micro parameters of one rock material (paper section 4 and 6).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Material {
     /// Particle density ρ (kg/m³).
     pub density: f64,
@@ -67,7 +67,7 @@ pub struct Material {
 }
 
 /// Stiffness and friction of an unbonded frictional contact.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactLaw {
     /// Normal contact stiffness (N/m).
     pub kn: f64,
@@ -108,7 +108,7 @@ impl Materials {
 }
 
 /// How kinetic energy is dissipated.
-#[derive(Resource, Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub enum Damping {
     /// No damping: energy is conserved up to the integrator's error.
     None,

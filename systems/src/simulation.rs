@@ -54,7 +54,7 @@ pub fn bond_range(
         .into_iter()
         .map(|[i, j]| [i + start as u32, j + start as u32])
         .collect();
-    bond_neighbours(particles, &materials.list, &pairs, gap_ratio)
+    bond_neighbours(particles, materials.list.len(), &pairs, gap_ratio)
 }
 
 pub struct Simulation {
@@ -106,10 +106,6 @@ impl Simulation {
 
     pub fn clock(&self) -> SimClock {
         *self.world.resource::<SimClock>()
-    }
-
-    pub fn dimension(&self) -> Dimension {
-        *self.world.resource::<Dimension>()
     }
 
     pub fn particles(&self) -> &Particles {

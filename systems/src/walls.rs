@@ -6,7 +6,8 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::contacts::frictional_contact;
-use crate::interaction::PairKinematics;
+use crate::interaction::{PairForce, PairKinematics};
+use crate::neighbours::NeighbourList;
 use crate::params::{ContactLaw, Damping, SimClock};
 use crate::particles::Particles;
 
@@ -58,10 +59,48 @@ pub struct WallLoad {
 #[derive(Resource, Clone, Debug, Default)]
 pub struct WallOrder(pub Vec<Entity>);
 
-/// Tangential displacement history of every particle against one wall, indexed by slot.
+/// The particles that may touch a wall before the next rebuild, and their tangential
+/// displacement history. Candidates are the particles closer to the plane than r + skin; the list
+/// is rebuilt when the particles' Verlet list is, or when the wall has moved more than skin/2
+/// since the last build, so no contact is missed between rebuilds.
 #[derive(Component, Clone, Debug, Default)]
 pub struct WallContacts {
+    /// Candidate particle slots, ascending.
+    pub candidates: Vec<u32>,
+    /// u_t of each candidate (m).
     pub shear: Vec<DVec3>,
+    /// Wall point and particle-list rebuild count at the last build; `None` before the first.
+    built: Option<(DVec3, u64)>,
+}
+
+impl WallContacts {
+    fn refresh(&mut self, wall: &Wall, particles: &Particles, skin: f64, rebuilds: u64) {
+        let fresh = self.built.is_some_and(|(point, count)| {
+            count == rebuilds && point.distance_squared(wall.point) <= 0.25 * skin * skin
+        });
+        if fresh {
+            return;
+        }
+        let old: std::collections::HashMap<u32, DVec3> = self
+            .candidates
+            .iter()
+            .copied()
+            .zip(self.shear.iter().copied())
+            .collect();
+        self.candidates = (0..particles.len() as u32)
+            .into_par_iter()
+            .filter(|&i| {
+                let i = i as usize;
+                (particles.position[i] - wall.point).dot(wall.normal) < particles.radius[i] + skin
+            })
+            .collect();
+        self.shear = self
+            .candidates
+            .iter()
+            .map(|i| old.get(i).copied().unwrap_or(DVec3::ZERO))
+            .collect();
+        self.built = Some((wall.point, rebuilds));
+    }
 }
 
 /// Kinematics stage: places every wall where its prescribed motion puts it at the current time.
@@ -71,40 +110,31 @@ pub fn move_walls(clock: Res<SimClock>, mut walls: Query<&mut Wall>) {
     }
 }
 
-/// Forces stage: frictional contact of every particle with every wall.
+/// Forces stage: frictional contact of every candidate particle with every wall.
 pub fn wall_forces(
     clock: Res<SimClock>,
     damping: Res<Damping>,
-    mut assembly: Query<&mut Particles>,
+    mut assembly: Query<(&mut Particles, &NeighbourList)>,
     mut walls: Query<(&Wall, &mut WallLoad, &mut WallContacts)>,
 ) {
-    for mut particles in &mut assembly {
-        let n = particles.len();
-        let Particles {
-            position,
-            velocity,
-            angular_velocity,
-            force,
-            torque,
-            radius,
-            mass,
-            ..
-        } = &mut *particles;
+    for (mut particles, neighbours) in &mut assembly {
         for (wall, mut load, mut history) in &mut walls {
-            history.shear.resize(n, DVec3::ZERO);
-            let (f, m, c) = force
-                .par_iter_mut()
-                .zip(torque.par_iter_mut())
-                .zip(history.shear.par_iter_mut())
-                .enumerate()
-                .map(|(i, ((f, t), shear))| {
-                    let (x, r) = (position[i], radius[i]);
+            history.refresh(wall, &particles, neighbours.skin, neighbours.rebuilds);
+            let p = &*particles;
+            let WallContacts {
+                candidates, shear, ..
+            } = &mut *history;
+            let contacts: Vec<(usize, PairForce)> = candidates
+                .par_iter()
+                .zip(shear.par_iter_mut())
+                .with_min_len(256)
+                .filter_map(|(&i, shear)| {
+                    let i = i as usize;
+                    let (x, r) = (p.position[i], p.radius[i]);
                     let distance = (x - wall.point).dot(wall.normal);
                     if distance >= r {
-                        if *shear != DVec3::ZERO {
-                            *shear = DVec3::ZERO;
-                        }
-                        return (DVec3::ZERO, DVec3::ZERO, 0usize);
+                        *shear = DVec3::ZERO;
+                        return None;
                     }
                     // The wall plays particle j with zero radius, on the far side of −normal.
                     let toward_wall = -wall.normal;
@@ -113,26 +143,26 @@ pub fn wall_forces(
                         normal: toward_wall,
                         distance,
                         relative_velocity: wall.velocity
-                            - (velocity[i] + angular_velocity[i].cross(arm)),
+                            - (p.velocity[i] + p.angular_velocity[i].cross(arm)),
                     };
-                    let dashpot = damping.normal_dashpot(|| mass[i], wall.law.kn);
+                    let dashpot = damping.normal_dashpot(|| p.mass[i], wall.law.kn);
                     let out =
                         frictional_contact(&kin, r, 0.0, &wall.law, dashpot, *shear, clock.dt);
                     *shear = out.shear;
-                    *f += out.force.on_i;
-                    *t += out.force.torque(r);
-                    let on_wall = -out.force.on_i;
-                    (on_wall, (x + arm - wall.point).cross(on_wall), 1)
+                    Some((i, out.force))
                 })
-                .reduce(
-                    || (DVec3::ZERO, DVec3::ZERO, 0),
-                    |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2),
-                );
-            *load = WallLoad {
-                force: f,
-                moment: m,
-                contacts: c,
-            };
+                .collect();
+            let mut sum = WallLoad::default();
+            let p = &mut *particles;
+            for (i, f) in contacts {
+                p.force[i] += f.on_i;
+                p.torque[i] += f.torque(p.radius[i]);
+                let contact_point = p.position[i] - wall.normal * p.radius[i];
+                sum.force -= f.on_i;
+                sum.moment += (contact_point - wall.point).cross(-f.on_i);
+                sum.contacts += 1;
+            }
+            *load = sum;
         }
     }
 }

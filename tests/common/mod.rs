@@ -42,18 +42,20 @@ pub fn assembly(
         vec![0; centres.len()],
         &materials.list,
     );
+    let laws: Vec<BondLaw> = bonded.iter().map(|b| b.2).collect();
     let list = bonded
         .iter()
-        .map(|&(i, j, law)| Bond {
+        .enumerate()
+        .map(|(k, &(i, j, _))| Bond {
             i,
             j,
             rest_length: centres[i as usize].distance(centres[j as usize]),
-            law,
+            law: k as u16,
             shear: DVec3::ZERO,
             intact: true,
         })
         .collect();
-    let bonds = Bonds::new(centres.len(), list);
+    let bonds = Bonds::new(centres.len(), laws, list);
     Simulation::new(AssemblySetup {
         dimension: dim,
         materials,
