@@ -109,13 +109,19 @@ pub fn run_scene(
         RerunMode::Save => Some(
             rerun::RecordingStreamBuilder::new("rockcut")
                 .save(&recording_path)
-                .map_err(|e| AppError(format!("{}: cannot start the recording: {e}", recording_path.display())))?,
+                .map_err(|e| {
+                    AppError(format!(
+                        "{}: cannot start the recording: {e}",
+                        recording_path.display()
+                    ))
+                })?,
         ),
-        RerunMode::Connect(url) => Some(
+        RerunMode::Connect(url) => Some({
+            check_viewer_listening(url)?;
             rerun::RecordingStreamBuilder::new("rockcut")
                 .connect_grpc_opts(url.clone())
-                .map_err(|e| AppError(format!("cannot connect to the Rerun viewer at {url}: {e}; start one with `rerun` or use --rerun save")))?,
-        ),
+                .map_err(|e| AppError(format!("cannot connect to the Rerun viewer at {url}: {e}; start one with `rerun` or use --rerun save")))?
+        }),
     };
     if let Some(rec) = &rec {
         sim.world.insert_resource(RerunLogger::new(
@@ -150,17 +156,6 @@ pub fn run_scene(
     let wall_seconds = started.elapsed().as_secs_f64();
     write_series(&sim, &opts.out)?;
 
-    if let Some(rec) = rec {
-        let _ = rec.flush_blocking();
-        let logger = sim.world.resource::<RerunLogger>();
-        if logger.failures > 0 {
-            eprintln!(
-                "warning: {} Rerun log calls failed; the first: {}",
-                logger.failures,
-                logger.first_failure.as_deref().unwrap_or("?")
-            );
-        }
-    }
     let clock = sim.clock();
     let history = sim.world.resource::<ForceHistory>();
     let summary = RunSummary {
@@ -186,7 +181,61 @@ pub fn run_scene(
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     let path = opts.out.join("summary.json");
     write_atomic(&path, json.as_bytes()).map_err(|e| io_error(&path, "write", e))?;
+    // The outputs are on disk before the stream is flushed, so an absent viewer loses nothing.
+    if let Some(rec) = rec {
+        let flushed = match &opts.rerun {
+            RerunMode::Connect(_) => rec.flush_with_timeout(Duration::from_secs(10)),
+            _ => rec.flush_blocking(),
+        };
+        if let Err(e) = &flushed {
+            let hint = match &opts.rerun {
+                RerunMode::Connect(url) => format!(
+                    "; is a viewer listening at {url}? Start one with `rerun`, or use --rerun save"
+                ),
+                _ => String::new(),
+            };
+            eprintln!("warning: the Rerun stream was not fully delivered: {e}{hint}");
+        }
+        let logger = sim
+            .world
+            .remove_resource::<RerunLogger>()
+            .expect("logger resource");
+        if logger.failures > 0 {
+            eprintln!(
+                "warning: {} Rerun log calls failed; the first: {}",
+                logger.failures,
+                logger.first_failure.as_deref().unwrap_or("?")
+            );
+        }
+        if flushed.is_err() {
+            // Dropping a stream whose viewer never answered waits for it forever inside the
+            // Rerun SDK (0.36.3); the undeliverable stream is left to the end of the process.
+            std::mem::forget(logger.rec);
+            std::mem::forget(rec);
+        }
+    }
     Ok(summary)
+}
+
+/// Fails fast, before a long run, when nothing listens at the viewer's address.
+fn check_viewer_listening(url: &str) -> Result<(), AppError> {
+    use std::net::{TcpStream, ToSocketAddrs};
+    let authority = url
+        .split("://")
+        .nth(1)
+        .and_then(|rest| rest.split('/').next())
+        .unwrap_or("");
+    let Ok(mut addrs) = authority.to_socket_addrs() else {
+        return Ok(()); // not a host:port we can probe; let the SDK judge it
+    };
+    let reachable = addrs.any(|a| TcpStream::connect_timeout(&a, Duration::from_secs(2)).is_ok());
+    if reachable {
+        Ok(())
+    } else {
+        Err(AppError(format!(
+            "no Rerun viewer is listening at {url}; start one with `rerun` (see README), or use --rerun save"
+        )))
+    }
 }
 
 fn write_series(sim: &Simulation, out: &Path) -> Result<(), AppError> {

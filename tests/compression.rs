@@ -149,3 +149,26 @@ fn a_stopped_run_still_writes_complete_outputs() {
             .unwrap();
     assert_eq!(json["completed"], false);
 }
+
+#[test]
+fn connecting_to_no_viewer_fails_fast_with_a_fix() {
+    // A port nothing listens on: bind one, then let it go.
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let out = tempfile::tempdir().unwrap();
+    let file = SceneFile::load(Path::new("tests/scenes/small_compression_2d.ron")).unwrap();
+    let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+    let opts = RunOptions {
+        out: out.path().to_owned(),
+        steps: None,
+        rerun: RerunMode::Connect(url.clone()),
+        progress: false,
+    };
+    let err = run_scene(&file, &opts, &AtomicBool::new(false))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains(&url) && err.contains("--rerun save"), "{err}");
+}
