@@ -128,6 +128,7 @@ pub fn bonded_block(dim: Dimension, n: usize, seed: u64) -> (AssemblySetup, f64)
         particles,
         bonds,
         walls,
+        tools: Vec::new(),
         damping: Damping::Local { coefficient: 0.7 },
         gravity: DVec3::ZERO,
         skin: 0.2 * R_MIN,

@@ -2,9 +2,11 @@
 //! the physics of the `rockcut-systems` crate.
 
 pub mod bench;
+pub mod mesh_io;
 pub mod output;
 pub mod recording;
 pub mod rerun_log;
 pub mod run;
 pub mod scene;
 pub mod setup;
+pub mod tool_shapes;

@@ -45,6 +45,11 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Write the standard pick and disc meshes (STL, OBJ) into a folder.
+    Assets {
+        #[arg(long, default_value = "assets")]
+        out: PathBuf,
+    },
     /// Summarise a saved Rerun recording: entities, rows, timelines, particles in the last frame.
     Inspect { recording: PathBuf },
     /// Measure particle-steps per second of bonded blocks under compression, and packing time.
@@ -158,6 +163,17 @@ fn main() -> ExitCode {
                 summary.bonds_initial,
                 if summary.completed { "" } else { " (interrupted)" }
             );
+            Ok(())
+        })(),
+        Command::Assets { out } => (|| {
+            std::fs::create_dir_all(&out)
+                .map_err(|e| AppError(format!("{}: cannot create: {e}", out.display())))?;
+            for (name, bytes) in rockcut::tool_shapes::standard_assets() {
+                let path = out.join(name);
+                rockcut::output::write_atomic(&path, &bytes)
+                    .map_err(|e| AppError(format!("{}: cannot write: {e}", path.display())))?;
+                println!("wrote {}", path.display());
+            }
             Ok(())
         })(),
         Command::Inspect { recording } => rockcut::recording::read_summary(&recording).map(|s| {

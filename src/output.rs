@@ -7,8 +7,15 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 use serde::Serialize;
 
+use rockcut_systems::bonds::Bonds;
+use rockcut_systems::fragments::Clusters;
+use rockcut_systems::params::Dimension;
 use rockcut_systems::params::SimClock;
+use rockcut_systems::particles::Particles;
+use rockcut_systems::tools::{Tool, ToolLoad, ToolOrder};
 use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
+
+use crate::setup::ToolFrame;
 
 /// Writes `contents` to `path` through a temporary file in the same folder and a rename, so that
 /// a reader (or a crash) never sees a half-written file.
@@ -32,19 +39,62 @@ pub struct WallSeries {
     pub rows: Vec<[f64; 7]>,
 }
 
-/// Force history of every wall, sampled every `interval` steps (Output stage).
+/// One tool's force history: the global rows as for a wall, and the force in the tool's frame.
+#[derive(Clone, Debug)]
+pub struct ToolSeries {
+    pub series: WallSeries,
+    pub frame: ToolFrame,
+    /// Rows of t and the three frame components (N).
+    pub frame_rows: Vec<[f64; 4]>,
+    /// Work done on the rock so far (J).
+    pub work: f64,
+}
+
+/// Force history of every wall and tool, sampled every `interval` steps (Output stage).
 #[derive(Resource, Clone, Debug)]
 pub struct ForceHistory {
     pub interval: u64,
     pub walls: Vec<WallSeries>,
+    pub tools: Vec<ToolSeries>,
 }
 
 impl ForceHistory {
-    pub fn new(interval: u64) -> Self {
+    pub fn new(interval: u64, frames: Vec<ToolFrame>) -> Self {
         Self {
             interval,
             walls: Vec::new(),
+            tools: frames
+                .into_iter()
+                .map(|frame| ToolSeries {
+                    series: WallSeries::default(),
+                    frame,
+                    frame_rows: Vec::new(),
+                    work: 0.0,
+                })
+                .collect(),
         }
+    }
+
+    /// Every CSV file of the history: (file name, contents).
+    pub fn files(&self) -> Vec<(String, String)> {
+        let mut out: Vec<(String, String)> = self
+            .walls
+            .iter()
+            .chain(self.tools.iter().map(|t| &t.series))
+            .map(|s| (Self::csv_name(s), Self::csv(s)))
+            .collect();
+        for t in &self.tools {
+            let [a, b, c] = t.frame.labels;
+            let mut s = format!("t,{a},{b},{c}\n");
+            for r in &t.frame_rows {
+                s.push_str(&format!(
+                    "{:.9e},{:.9e},{:.9e},{:.9e}\n",
+                    r[0], r[1], r[2], r[3]
+                ));
+            }
+            out.push((format!("forces_{}_tool_frame.csv", t.series.name), s));
+        }
+        out
     }
 
     pub fn csv(series: &WallSeries) -> String {
@@ -63,15 +113,32 @@ impl ForceHistory {
     }
 }
 
-/// Output stage: appends the current wall loads every `interval` steps.
-pub fn record_wall_forces(
+/// Output stage: appends the current wall and tool loads every `interval` steps.
+pub fn record_forces(
     clock: Res<SimClock>,
     mut history: ResMut<ForceHistory>,
     order: Res<WallOrder>,
     walls: Query<(&Wall, &WallLoad)>,
+    tool_order: Res<ToolOrder>,
+    tools: Query<(&Tool, &ToolLoad)>,
 ) {
     if !clock.step.is_multiple_of(history.interval) {
         return;
+    }
+    let history = &mut *history;
+    for (t, (tool, load)) in history
+        .tools
+        .iter_mut()
+        .zip(tool_order.0.iter().filter_map(|&e| tools.get(e).ok()))
+    {
+        let (f, m) = (load.force, load.moment);
+        t.series.name.clone_from(&tool.name);
+        t.series
+            .rows
+            .push([clock.time, f.x, f.y, f.z, m.x, m.y, m.z]);
+        let [a, b, c] = t.frame.components(tool, f);
+        t.frame_rows.push([clock.time, a, b, c]);
+        t.work = load.work;
     }
     let walls: Vec<_> = order.0.iter().filter_map(|&e| walls.get(e).ok()).collect();
     if history.walls.len() != walls.len() {
@@ -129,6 +196,118 @@ impl WallForceSummary {
                 .last()
                 .map(|r| force(r).to_array())
                 .unwrap_or_default(),
+        }
+    }
+}
+
+/// Statistics of one force component over the run (N).
+#[derive(Clone, Debug, Serialize)]
+pub struct ComponentStats {
+    pub component: String,
+    pub mean_n: f64,
+    pub peak_n: f64,
+    pub std_n: f64,
+    /// Mean over the steady part: the samples after `steady_from` of the run's time.
+    pub steady_mean_n: f64,
+}
+
+/// What the summary says of one tool.
+#[derive(Clone, Debug, Serialize)]
+pub struct ToolForceSummary {
+    pub name: String,
+    pub samples: usize,
+    pub components: Vec<ComponentStats>,
+    /// Work the tool did on the rock (J; 2D per m of thickness).
+    pub work_j: f64,
+}
+
+impl ToolForceSummary {
+    pub fn of(t: &ToolSeries, steady_from: f64) -> Self {
+        let end = t.frame_rows.last().map_or(0.0, |r| r[0]);
+        let components = (0..3)
+            .map(|c| {
+                let values: Vec<f64> = t.frame_rows.iter().map(|r| r[c + 1]).collect();
+                let steady: Vec<f64> = t
+                    .frame_rows
+                    .iter()
+                    .filter(|r| r[0] >= steady_from * end)
+                    .map(|r| r[c + 1])
+                    .collect();
+                let mean = mean(&values);
+                let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>()
+                    / values.len().max(1) as f64;
+                ComponentStats {
+                    component: t.frame.labels[c].to_owned(),
+                    mean_n: mean,
+                    peak_n: values.iter().cloned().fold(f64::MIN, f64::max).max(0.0),
+                    std_n: var.sqrt(),
+                    steady_mean_n: mean_or_zero(&steady),
+                }
+            })
+            .collect();
+        Self {
+            name: t.series.name.clone(),
+            samples: t.frame_rows.len(),
+            components,
+            work_j: t.work,
+        }
+    }
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+fn mean_or_zero(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        0.0
+    } else {
+        mean(v)
+    }
+}
+
+/// Rock detached from the block: clusters of particles no longer bonded to it.
+#[derive(Clone, Debug, Serialize)]
+pub struct FragmentSummary {
+    /// Detached clusters (single loose particles included).
+    pub count: usize,
+    /// How many detached clusters hold 1, 2–9, 10–99 and 100 or more particles.
+    pub size_histogram: [usize; 4],
+    /// The largest detached clusters' particle counts, largest first (at most 10).
+    pub largest: Vec<usize>,
+    /// Volume of the detached particles (m³; 2D per m of thickness).
+    pub detached_solid_volume_m3: f64,
+    /// That volume as rock, divided by (1 − porosity of the packing) (m³).
+    pub detached_rock_volume_m3: f64,
+}
+
+impl FragmentSummary {
+    pub fn of(dim: Dimension, particles: &Particles, bonds: &Bonds, porosity: f64) -> Self {
+        let clusters = Clusters::of(particles.len(), bonds);
+        let mut sizes: Vec<usize> = (0..clusters.sizes.len())
+            .filter(|&k| k as u32 != clusters.block)
+            .map(|k| clusters.sizes[k])
+            .collect();
+        sizes.sort_unstable_by(|a, b| b.cmp(a));
+        let mut histogram = [0usize; 4];
+        for &s in &sizes {
+            histogram[match s {
+                1 => 0,
+                2..=9 => 1,
+                10..=99 => 2,
+                _ => 3,
+            }] += 1;
+        }
+        let solid: f64 = (0..particles.len())
+            .filter(|&i| clusters.detached(i))
+            .map(|i| dim.particle_volume(particles.radius[i]))
+            .sum();
+        Self {
+            count: sizes.len(),
+            size_histogram: histogram,
+            largest: sizes.iter().take(10).copied().collect(),
+            detached_solid_volume_m3: solid,
+            detached_rock_volume_m3: solid / (1.0 - porosity),
         }
     }
 }

@@ -5,8 +5,10 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 
 use rockcut_systems::bonds::Bonds;
+use rockcut_systems::fragments::Clusters;
 use rockcut_systems::params::{Dimension, SimClock};
 use rockcut_systems::particles::Particles;
+use rockcut_systems::tools::{Tool, ToolLoad, ToolOrder};
 use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
 
 use crate::scene::ColorBy;
@@ -21,6 +23,10 @@ pub struct RerunLogger {
     /// Log calls that failed (reported at the end of the run).
     pub failures: u64,
     pub first_failure: Option<String>,
+    /// Largest tool force seen so far (N), which scales the force arrows to the tool's size.
+    pub largest_tool_force: f64,
+    /// Whether the tools' meshes have been logged (once, in their body frames).
+    pub meshes_logged: bool,
 }
 
 impl RerunLogger {
@@ -31,6 +37,8 @@ impl RerunLogger {
             color_by,
             failures: 0,
             first_failure: None,
+            largest_tool_force: 0.0,
+            meshes_logged: false,
         }
     }
 
@@ -39,6 +47,30 @@ impl RerunLogger {
             self.failures += 1;
             self.first_failure.get_or_insert_with(|| e.to_string());
         }
+    }
+}
+
+/// The block in slate blue; fragments in bright colours that differ from one label to the next.
+fn fragment_color(label: u32, block: u32) -> rerun::Color {
+    if label == block {
+        return rerun::Color::from_rgb(90, 110, 160);
+    }
+    let hue = (label as f64 * 0.618_033_988_75).fract();
+    let (r, g, b) = hsv(hue);
+    rerun::Color::from_rgb((r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8)
+}
+
+/// A fully saturated, bright colour of the given hue in [0, 1).
+fn hsv(h: f64) -> (f64, f64, f64) {
+    let x = 6.0 * h;
+    let f = x.fract();
+    match x as u32 {
+        0 => (1.0, f, 0.0),
+        1 => (1.0 - f, 1.0, 0.0),
+        2 => (0.0, 1.0, f),
+        3 => (0.0, 1.0 - f, 1.0),
+        4 => (f, 0.0, 1.0),
+        _ => (1.0, 0.0, 1.0 - f),
     }
 }
 
@@ -53,6 +85,21 @@ fn colormap(x: f64) -> rerun::Color {
         (1.0, 1.0 - 0.8 * t, 1.0 - 0.85 * t)
     };
     rerun::Color::from_rgb((r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8)
+}
+
+/// A broken bond drawn as a crack: a segment across the bond axis at the midpoint of the two
+/// particles, as long as their mean radius.
+fn crack(p: &Particles, i: u32, j: u32) -> [DVec3; 2] {
+    let (i, j) = (i as usize, j as usize);
+    let mid = 0.5 * (p.position[i] + p.position[j]);
+    let axis = (p.position[j] - p.position[i]).normalize_or(DVec3::X);
+    let across = if axis.z == 0.0 {
+        DVec3::new(-axis.y, axis.x, 0.0)
+    } else {
+        axis.any_orthonormal_vector()
+    };
+    let half = 0.25 * (p.radius[i] + p.radius[j]);
+    [mid - across * half, mid + across * half]
 }
 
 fn f32x3(v: DVec3) -> [f32; 3] {
@@ -87,6 +134,12 @@ pub fn log_to_rerun(
         }
         let colors: Vec<rerun::Color> = match logger.color_by {
             ColorBy::Damage => (0..p.len()).map(|i| colormap(bonds.damage(i))).collect(),
+            ColorBy::Fragment => {
+                let clusters = Clusters::of(p.len(), bonds);
+                (0..p.len())
+                    .map(|i| fragment_color(clusters.label[i], clusters.block))
+                    .collect()
+            }
             ColorBy::Speed => {
                 let vmax = p.velocity.iter().map(|v| v.length()).fold(1e-30, f64::max);
                 p.velocity
@@ -108,13 +161,8 @@ pub fn log_to_rerun(
                 .and_then(|_| {
                     rec.log(
                         "broken_bonds",
-                        &rerun::LineStrips2D::new(broken.map(|b| {
-                            [
-                                f32x2(p.position[b.i as usize]),
-                                f32x2(p.position[b.j as usize]),
-                            ]
-                        }))
-                        .with_colors([rerun::Color::from_rgb(255, 200, 0)]),
+                        &rerun::LineStrips2D::new(broken.map(|b| crack(p, b.i, b.j).map(f32x2)))
+                            .with_colors([rerun::Color::from_rgb(255, 200, 0)]),
                     )
                 }),
             Dimension::D3 => rec
@@ -127,13 +175,8 @@ pub fn log_to_rerun(
                 .and_then(|_| {
                     rec.log(
                         "broken_bonds",
-                        &rerun::LineStrips3D::new(broken.map(|b| {
-                            [
-                                f32x3(p.position[b.i as usize]),
-                                f32x3(p.position[b.j as usize]),
-                            ]
-                        }))
-                        .with_colors([rerun::Color::from_rgb(255, 200, 0)]),
+                        &rerun::LineStrips3D::new(broken.map(|b| crack(p, b.i, b.j).map(f32x3)))
+                            .with_colors([rerun::Color::from_rgb(255, 200, 0)]),
                     )
                 }),
         };
@@ -183,4 +226,83 @@ pub fn log_to_rerun(
             logger.check(r);
         }
     }
+}
+
+/// Output stage: logs every tool (its mesh once, then its pose; its outline in 2D), its force
+/// arrow and its force components, on the logger's frames.
+pub fn log_tools_to_rerun(
+    mut logger: ResMut<RerunLogger>,
+    clock: Res<SimClock>,
+    dim: Res<Dimension>,
+    tool_order: Res<ToolOrder>,
+    tools: Query<(&Tool, &ToolLoad)>,
+) {
+    if !clock.step.is_multiple_of(logger.interval) {
+        return;
+    }
+    let rec = logger.rec.clone();
+    rec.set_time_sequence("step", clock.step as i64);
+    rec.set_duration_secs("sim_time", clock.time);
+    for (tool, load) in tool_order.0.iter().filter_map(|&e| tools.get(e).ok()) {
+        let path = format!("tools/{}", tool.name);
+        logger.largest_tool_force = logger.largest_tool_force.max(load.force.length());
+        let arrow = load.force * (tool.surface.reach() / logger.largest_tool_force.max(1e-30));
+        let result = match *dim {
+            Dimension::D2 => {
+                let mut outline: Vec<[f32; 2]> = tool
+                    .surface
+                    .vertices
+                    .iter()
+                    .map(|&v| f32x2(tool.to_world(v)))
+                    .collect();
+                outline.push(outline[0]);
+                rec.log(path.as_str(), &rerun::LineStrips2D::new([outline]))
+                    .and_then(|_| {
+                        rec.log(
+                            format!("{path}/force"),
+                            &rerun::Arrows2D::from_vectors([f32x2(arrow)])
+                                .with_origins([f32x2(tool.position)]),
+                        )
+                    })
+            }
+            Dimension::D3 => {
+                let mesh = if logger.meshes_logged {
+                    Ok(())
+                } else {
+                    rec.log_static(
+                        format!("{path}/body"),
+                        &rerun::Mesh3D::new(tool.surface.vertices.iter().map(|&v| f32x3(v)))
+                            .with_triangle_indices(tool.surface.facets.iter().copied())
+                            .with_albedo_factor([200u8, 200, 210]),
+                    )
+                };
+                let q = tool.rotation.as_quat().to_array();
+                mesh.and_then(|_| {
+                    rec.log(
+                        format!("{path}/body"),
+                        &rerun::Transform3D::from_translation_rotation(
+                            f32x3(tool.position),
+                            rerun::Quaternion::from_xyzw(q),
+                        ),
+                    )
+                })
+                .and_then(|_| {
+                    rec.log(
+                        format!("{path}/force"),
+                        &rerun::Arrows3D::from_vectors([f32x3(arrow)])
+                            .with_origins([f32x3(tool.position)]),
+                    )
+                })
+            }
+        };
+        logger.check(result);
+        for (axis, value) in ["fx", "fy", "fz"].iter().zip(load.force.to_array()) {
+            let r = rec.log(
+                format!("forces/{}/{axis}", tool.name),
+                &rerun::Scalars::single(value),
+            );
+            logger.check(r);
+        }
+    }
+    logger.meshes_logged = true;
 }

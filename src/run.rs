@@ -12,8 +12,10 @@ use serde::Serialize;
 use rockcut_systems::packing::PackingStats;
 use rockcut_systems::{Simulation, Stage};
 
-use crate::output::{record_wall_forces, write_atomic, ForceHistory, WallForceSummary};
-use crate::rerun_log::{log_to_rerun, RerunLogger};
+use crate::output::{
+    record_forces, write_atomic, ForceHistory, FragmentSummary, ToolForceSummary, WallForceSummary,
+};
+use crate::rerun_log::{log_to_rerun, log_tools_to_rerun, RerunLogger};
 use crate::scene::SceneFile;
 use crate::setup::prepare;
 
@@ -58,6 +60,12 @@ pub struct RunSummary {
     pub neighbour_rebuilds: u64,
     pub packings: Vec<PackingStats>,
     pub walls: Vec<WallForceSummary>,
+    pub tools: Vec<ToolForceSummary>,
+    pub fragments: FragmentSummary,
+    /// Work of all tools on the rock (J; 2D per m of thickness).
+    pub cutting_work_j: f64,
+    /// Cutting work per volume of detached rock (J/m³); null when nothing was detached.
+    pub specific_energy_j_per_m3: Option<f64>,
     pub recording: Option<String>,
 }
 
@@ -98,10 +106,12 @@ pub fn run_scene(
     let (dt, critical_dt) = (prepared.setup.dt, prepared.critical_dt);
     let packings = prepared.packings.clone();
     let mut sim = Simulation::new(prepared.setup);
-    sim.world
-        .insert_resource(ForceHistory::new(scene.output.force_interval));
+    sim.world.insert_resource(ForceHistory::new(
+        scene.output.force_interval,
+        prepared.tool_frames.clone(),
+    ));
     sim.schedule
-        .add_systems(record_wall_forces.in_set(Stage::Output));
+        .add_systems(record_forces.in_set(Stage::Output));
 
     let recording_path = opts.out.join("recording.rrd");
     let rec = match &opts.rerun {
@@ -129,11 +139,15 @@ pub fn run_scene(
             scene.output.rerun_interval,
             scene.output.color_by,
         ));
-        sim.schedule.add_systems(log_to_rerun.in_set(Stage::Output));
+        sim.schedule
+            .add_systems((log_to_rerun, log_tools_to_rerun).in_set(Stage::Output));
         // The initial state, before the first step.
-        sim.world
-            .run_system_once(log_to_rerun)
-            .map_err(|e| AppError(format!("Rerun logger: {e}")))?;
+        for result in [
+            sim.world.run_system_once(log_to_rerun),
+            sim.world.run_system_once(log_tools_to_rerun),
+        ] {
+            result.map_err(|e| AppError(format!("Rerun logger: {e}")))?;
+        }
     }
 
     let mut progress = Progress::new(steps, opts.progress);
@@ -157,7 +171,23 @@ pub fn run_scene(
     write_series(&sim, &opts.out)?;
 
     let clock = sim.clock();
+    let porosity = packings.first().map_or(0.0, |p| {
+        if p.bulk_porosity.is_finite() {
+            p.bulk_porosity
+        } else {
+            p.porosity
+        }
+    });
+    let fragments = FragmentSummary::of(scene.dimension, sim.particles(), sim.bonds(), porosity);
     let history = sim.world.resource::<ForceHistory>();
+    let tools: Vec<ToolForceSummary> = history
+        .tools
+        .iter()
+        .map(|t| ToolForceSummary::of(t, scene.output.steady_from))
+        .collect();
+    let cutting_work_j: f64 = tools.iter().map(|t| t.work_j).sum();
+    let specific_energy_j_per_m3 = (fragments.detached_rock_volume_m3 > 0.0 && !tools.is_empty())
+        .then(|| cutting_work_j / fragments.detached_rock_volume_m3);
     let summary = RunSummary {
         scene: scene.name.clone(),
         dimension: format!("{:?}", scene.dimension),
@@ -176,6 +206,10 @@ pub fn run_scene(
         neighbour_rebuilds: sim.neighbours().rebuilds,
         packings,
         walls: history.walls.iter().map(WallForceSummary::of).collect(),
+        tools,
+        fragments,
+        cutting_work_j,
+        specific_energy_j_per_m3,
         recording: (opts.rerun == RerunMode::Save).then(|| recording_path.display().to_string()),
     };
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
@@ -240,10 +274,9 @@ fn check_viewer_listening(url: &str) -> Result<(), AppError> {
 
 fn write_series(sim: &Simulation, out: &Path) -> Result<(), AppError> {
     let history = sim.world.resource::<ForceHistory>();
-    for series in &history.walls {
-        let path = out.join(ForceHistory::csv_name(series));
-        write_atomic(&path, ForceHistory::csv(series).as_bytes())
-            .map_err(|e| io_error(&path, "write", e))?;
+    for (name, contents) in history.files() {
+        let path = out.join(name);
+        write_atomic(&path, contents.as_bytes()).map_err(|e| io_error(&path, "write", e))?;
     }
     Ok(())
 }

@@ -73,6 +73,8 @@ pub struct Scene {
     pub specimens: Vec<SpecimenSpec>,
     #[serde(default)]
     pub walls: Vec<WallSpec>,
+    #[serde(default)]
+    pub tools: Vec<ToolSpec>,
     pub time: TimeSpec,
     #[serde(default)]
     pub output: OutputSpec,
@@ -261,6 +263,91 @@ pub struct WallSpec {
     pub friction: NonNegative,
 }
 
+/// A rigid cutting tool.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ToolSpec {
+    /// Letters, digits, '_' and '-': it names the output files.
+    pub name: String,
+    pub shape: ToolShapeSpec,
+    /// World position of the body origin at t = 0 (m): a pick's apex, a disc's centre, a mesh's
+    /// origin.
+    pub position: DVec3,
+    /// Initial rotation of the body frame (none: x cutting direction, y away from the rock).
+    #[serde(default)]
+    pub rotation: Option<RotationSpec>,
+    pub motion: MotionSpec,
+    pub kn: Positive,
+    pub kt: NonNegative,
+    #[serde(default)]
+    pub friction: NonNegative,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RotationSpec {
+    pub axis: DVec3,
+    pub angle_deg: f64,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+pub enum ToolShapeSpec {
+    /// Point-attack pick (m, degrees); its apex is the body origin.
+    Pick {
+        tip_radius: Positive,
+        cone_angle_deg: Positive,
+        tip_length: Positive,
+        body_diameter: Positive,
+        body_length: Positive,
+        attack_deg: f64,
+        #[serde(default)]
+        tilt_deg: f64,
+        #[serde(default)]
+        segments: Option<u32>,
+    },
+    /// Disc cutter (m, degrees); its centre is the body origin and its axle the body z axis.
+    Disc {
+        diameter: Positive,
+        tip_width: NonNegative,
+        edge_angle_deg: Positive,
+        ring_depth: Positive,
+        #[serde(default)]
+        segments: Option<u32>,
+    },
+    /// A closed triangle mesh from an STL (binary or ASCII) or OBJ file, in metres times `scale`.
+    Mesh {
+        file: String,
+        #[serde(default)]
+        scale: Option<Positive>,
+    },
+    /// A 2D tool section: a closed polyline in the x–y plane (m).
+    Polyline { points: Vec<DVec3> },
+}
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+pub enum MotionSpec {
+    /// Constant velocity (m/s).
+    Translate { velocity: DVec3 },
+    /// Rotation at `omega` (rad/s, right-handed about `axis`) about an axis through `center`,
+    /// which moves at `swing` (m/s): a cutterhead that turns and swings.
+    Rotate {
+        center: DVec3,
+        axis: DVec3,
+        omega: f64,
+        #[serde(default)]
+        swing: DVec3,
+    },
+    /// A disc rolling without slip: its centre moves at `velocity` and it turns at |v|/R about
+    /// its axle; `toward_rock` points from the centre to the contact; `radius` defaults to the
+    /// disc's.
+    Roll {
+        velocity: DVec3,
+        toward_rock: DVec3,
+        #[serde(default)]
+        radius: Option<Positive>,
+    },
+}
+
 #[derive(Clone, Copy, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
@@ -304,6 +391,8 @@ pub enum EndSpec {
 pub enum ColorBy {
     Speed,
     Damage,
+    /// The block in one colour, every detached fragment in another.
+    Fragment,
 }
 
 #[derive(Clone, Copy, Debug, Deserialize)]
@@ -317,6 +406,9 @@ pub struct OutputSpec {
     pub color_by: ColorBy,
     /// Verlet skin as a fraction of the smallest particle radius.
     pub skin_ratio: f64,
+    /// Tool force statistics over the "steady part" use the samples after this fraction of the
+    /// run's time.
+    pub steady_from: f64,
 }
 
 impl Default for OutputSpec {
@@ -326,6 +418,7 @@ impl Default for OutputSpec {
             rerun_interval: 500,
             color_by: ColorBy::Damage,
             skin_ratio: 0.2,
+            steady_from: 0.3,
         }
     }
 }
@@ -379,7 +472,10 @@ impl SceneFile {
     }
 
     pub fn parse(path: &Path, text: String) -> Result<Self, SceneError> {
-        let scene: Scene = ron::from_str(&text).map_err(|e| SceneError {
+        // Optional fields take plain values (`segments: 16`, not `Some(16)`).
+        let options = ron::Options::default()
+            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+        let scene: Scene = options.from_str(&text).map_err(|e| SceneError {
             file: path.to_owned(),
             line: e.span.start.line,
             column: e.span.start.col,
@@ -458,15 +554,56 @@ impl SceneFile {
                 }
             }
         }
-        for (k, w) in s.walls.iter().enumerate() {
-            let file_safe = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
-            if w.name.is_empty() || !w.name.chars().all(file_safe) {
+        let file_safe = |n: &str| {
+            !n.is_empty()
+                && n.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        };
+        let mut names = std::collections::HashSet::new();
+        for (k, name) in s
+            .walls
+            .iter()
+            .map(|w| &w.name)
+            .chain(s.tools.iter().map(|t| &t.name))
+            .enumerate()
+        {
+            if !file_safe(name) {
                 return Err(self.error_at(
                     "name",
                     k + 1,
-                    format!("wall name \"{}\" names its output file; use letters, digits, '_' and '-' only", w.name),
+                    format!("the name \"{name}\" names an output file; use letters, digits, '_' and '-' only"),
                 ));
             }
+            if !names.insert(name.clone()) {
+                return Err(self.error_at(
+                    "name",
+                    k + 1,
+                    format!("two walls or tools are called \"{name}\"; give each its own name"),
+                ));
+            }
+        }
+        for (k, t) in s.tools.iter().enumerate() {
+            let fix = match (&t.shape, s.dimension) {
+                (ToolShapeSpec::Mesh { .. }, Dimension::D2) => {
+                    Some("a Mesh tool needs a D3 scene; in 2D give the tool's section as Polyline(points: [...])")
+                }
+                (ToolShapeSpec::Polyline { .. }, Dimension::D3) => {
+                    Some("a Polyline tool is a 2D section; in a D3 scene use Pick, Disc or Mesh")
+                }
+                _ => None,
+            };
+            if let Some(fix) = fix {
+                return Err(self.error_at("shape", s.specimens.len() + k, fix.into()));
+            }
+        }
+        if !(0.0..1.0).contains(&s.output.steady_from) {
+            return Err(self.error_at(
+                "steady_from",
+                0,
+                format!("steady_from = {} must lie in [0, 1)", s.output.steady_from),
+            ));
+        }
+        for (k, w) in s.walls.iter().enumerate() {
             if w.normal.length() == 0.0 {
                 return Err(self.error_at(
                     "normal",

@@ -9,11 +9,253 @@ use rockcut_systems::simulation::bond_range;
 use rockcut_systems::walls::Wall;
 use rockcut_systems::{bonds::Bonds, AssemblySetup};
 
-use crate::scene::{DtSpec, EndSpec, SceneError, SceneFile};
+use crate::mesh_io;
+use crate::scene::{DtSpec, EndSpec, MotionSpec, SceneError, SceneFile, ToolShapeSpec, ToolSpec};
+use crate::tool_shapes::{Disc, Pick};
+use glam::DQuat;
+use rockcut_systems::params::Dimension;
+use rockcut_systems::tools::{Tool, ToolMotion};
+
+/// The axes a tool's force is reported along, and what its components are called. Components
+/// are (−F·x, F·y, F·z) for picks and meshes — cutting (resisting the motion), normal (pushing
+/// the tool off the rock), side — and (F·y, −F·x, F·z) for discs: normal, rolling, side.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ToolFrame {
+    pub labels: [&'static str; 3],
+    /// x (cutting or rolling direction), y (away from the rock), z (side) at t = 0.
+    pub axes: [DVec3; 3],
+    /// Whether the axes turn with the tool's rotation (a pick on a cutterhead) or stay fixed (a
+    /// rolling disc, whose body spins).
+    pub turns: bool,
+    pub disc: bool,
+}
+
+impl ToolFrame {
+    /// The three named components of `force` (the force on the tool) now.
+    pub fn components(&self, tool: &Tool, force: DVec3) -> [f64; 3] {
+        let turn = if self.turns {
+            tool.rotation * tool.base_rotation.inverse()
+        } else {
+            DQuat::IDENTITY
+        };
+        let [x, y, z] = self.axes.map(|a| turn * a);
+        if self.disc {
+            [force.dot(y), -force.dot(x), force.dot(z)]
+        } else {
+            [-force.dot(x), force.dot(y), force.dot(z)]
+        }
+    }
+}
+
+fn build_tool(
+    file: &SceneFile,
+    k: usize,
+    spec: &ToolSpec,
+    cell: f64,
+) -> Result<(Tool, ToolFrame), SceneError> {
+    let dim = file.scene.dimension;
+    let at = |msg: String| file.error_at("name", file.scene.walls.len() + k, msg);
+    let segments = |s: Option<u32>, default: u32| s.unwrap_or(default).max(8);
+    let (surface, disc_radius) = match &spec.shape {
+        ToolShapeSpec::Pick {
+            tip_radius,
+            cone_angle_deg,
+            tip_length,
+            body_diameter,
+            body_length,
+            attack_deg,
+            tilt_deg,
+            segments: n,
+        } => {
+            let pick = Pick {
+                tip_radius: tip_radius.0,
+                cone_angle_deg: cone_angle_deg.0,
+                tip_length: tip_length.0,
+                body_diameter: body_diameter.0,
+                body_length: body_length.0,
+                attack_deg: *attack_deg,
+                tilt_deg: *tilt_deg,
+                segments: segments(*n, 24),
+            };
+            let s = match dim {
+                Dimension::D2 => pick.section(),
+                Dimension::D3 => pick.mesh(),
+            };
+            (
+                s.map_err(|e| {
+                    at(format!(
+                        "tool \"{}\": the pick parameters give no valid shape: {e}",
+                        spec.name
+                    ))
+                })?,
+                None,
+            )
+        }
+        ToolShapeSpec::Disc {
+            diameter,
+            tip_width,
+            edge_angle_deg,
+            ring_depth,
+            segments: n,
+        } => {
+            let disc = Disc {
+                diameter: diameter.0,
+                tip_width: tip_width.0,
+                edge_angle_deg: edge_angle_deg.0,
+                ring_depth: ring_depth.0,
+                segments: segments(*n, 96),
+            };
+            let s = match dim {
+                Dimension::D2 => disc.section(),
+                Dimension::D3 => disc.mesh(),
+            };
+            (
+                s.map_err(|e| {
+                    at(format!(
+                        "tool \"{}\": the disc parameters give no valid shape: {e}",
+                        spec.name
+                    ))
+                })?,
+                Some(disc.radius()),
+            )
+        }
+        ToolShapeSpec::Mesh { file: mesh, scale } => {
+            let path = std::path::Path::new(mesh);
+            let beside = file.path.parent().map(|d| d.join(mesh));
+            let path = if path.exists() {
+                path.to_owned()
+            } else {
+                beside
+                    .filter(|p| p.exists())
+                    .unwrap_or_else(|| path.to_owned())
+            };
+            let s = mesh_io::load(&path, scale.map_or(1.0, |s| s.0))
+                .map_err(|e| at(format!("tool \"{}\": {e}", spec.name)))?;
+            (s, None)
+        }
+        ToolShapeSpec::Polyline { points } => (
+            rockcut_systems::tool_geometry::ToolSurface::polyline(points.clone())
+                .map_err(|e| at(format!("tool \"{}\": {e}", spec.name)))?,
+            None,
+        ),
+    };
+    let base_rotation = match spec.rotation {
+        Some(r) if r.axis.length() > 0.0 => {
+            DQuat::from_axis_angle(r.axis.normalize(), r.angle_deg.to_radians())
+        }
+        Some(_) => {
+            return Err(at(format!(
+                "tool \"{}\": the rotation axis is zero; give a direction such as (0, 0, 1)",
+                spec.name
+            )))
+        }
+        None => DQuat::IDENTITY,
+    };
+    let planar = |v: DVec3| {
+        if dim == Dimension::D2 {
+            DVec3::new(v.x, v.y, 0.0)
+        } else {
+            v
+        }
+    };
+    let canonical = [DVec3::X, DVec3::Y, DVec3::Z].map(|a| base_rotation * a);
+    let (motion, frame) = match spec.motion {
+        MotionSpec::Translate { velocity } => (
+            ToolMotion::translation(planar(velocity)),
+            ToolFrame {
+                labels: ["cutting", "normal", "side"],
+                axes: canonical,
+                turns: false,
+                disc: false,
+            },
+        ),
+        MotionSpec::Rotate {
+            center,
+            axis,
+            omega,
+            swing,
+        } => {
+            if axis.length() == 0.0 || (dim == Dimension::D2 && axis.x.abs() + axis.y.abs() > 0.0) {
+                return Err(at(format!(
+                    "tool \"{}\": the rotation axis must be non-zero (and (0, 0, ±1) in 2D)",
+                    spec.name
+                )));
+            }
+            (
+                ToolMotion {
+                    velocity: planar(swing),
+                    center: planar(center),
+                    axis: axis.normalize(),
+                    omega,
+                },
+                ToolFrame {
+                    labels: ["cutting", "normal", "side"],
+                    axes: canonical,
+                    turns: true,
+                    disc: false,
+                },
+            )
+        }
+        MotionSpec::Roll {
+            velocity,
+            toward_rock,
+            radius,
+        } => {
+            let r = radius.map(|r| r.0).or(disc_radius).ok_or_else(|| {
+                at(format!(
+                    "tool \"{}\": Roll needs the rolling radius; add radius: R (m)",
+                    spec.name
+                ))
+            })?;
+            let (v, d) = (planar(velocity), planar(toward_rock));
+            if v.length() == 0.0
+                || d.length() == 0.0
+                || v.normalize().dot(d.normalize()).abs() > 1e-9
+            {
+                return Err(at(format!("tool \"{}\": Roll needs a non-zero velocity perpendicular to a non-zero toward_rock", spec.name)));
+            }
+            // No slip at the contact c + R d: v + ω × (R d) = 0, so ω = v × d / R.
+            let spin = v.cross(d.normalize()) / r;
+            let x = v.normalize();
+            let y = -d.normalize();
+            (
+                ToolMotion {
+                    velocity: v,
+                    center: spec.position,
+                    axis: spin.normalize(),
+                    omega: spin.length(),
+                },
+                ToolFrame {
+                    labels: ["normal", "rolling", "side"],
+                    axes: [x, y, x.cross(y)],
+                    turns: false,
+                    disc: true,
+                },
+            )
+        }
+    };
+    let law = ContactLaw {
+        kn: spec.kn.0,
+        kt: spec.kt.0,
+        friction: spec.friction.0,
+    };
+    let tool = Tool::new(
+        spec.name.clone(),
+        surface,
+        law,
+        motion,
+        planar(spec.position),
+        base_rotation,
+        cell,
+    );
+    Ok((tool, frame))
+}
 
 /// A scene turned into a simulation setup, with what the user should know about it.
 pub struct Prepared {
     pub setup: AssemblySetup,
+    /// The frame each tool's force components are reported in, in tool order.
+    pub tool_frames: Vec<ToolFrame>,
     pub packings: Vec<PackingStats>,
     pub critical_dt: f64,
     /// Steps the scene asks for.
@@ -80,6 +322,14 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
             )
         })
         .collect();
+    let r_max = particles.radius.iter().cloned().fold(0.0, f64::max);
+    let mut tools = Vec::new();
+    let mut tool_frames = Vec::new();
+    for (k, spec) in scene.tools.iter().enumerate() {
+        let (tool, frame) = build_tool(file, k, spec, 2.0 * r_max)?;
+        tools.push(tool);
+        tool_frames.push(frame);
+    }
     let r_min = particles
         .radius
         .iter()
@@ -91,6 +341,7 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
         particles,
         bonds,
         walls,
+        tools,
         damping: scene.damping.to_damping(),
         gravity: if dim == rockcut_systems::params::Dimension::D2 {
             DVec3::new(scene.gravity.x, scene.gravity.y, 0.0)
@@ -125,6 +376,7 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
     };
     Ok(Prepared {
         setup,
+        tool_frames,
         packings,
         critical_dt,
         steps,

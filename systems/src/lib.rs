@@ -8,6 +8,7 @@
 
 pub mod bonds;
 pub mod contacts;
+pub mod fragments;
 pub mod integration;
 pub mod interaction;
 pub mod neighbours;
@@ -18,6 +19,8 @@ pub mod rng;
 pub mod simulation;
 pub mod stages;
 pub mod timestep;
+pub mod tool_geometry;
+pub mod tools;
 pub mod walls;
 
 pub use simulation::{AssemblySetup, Simulation};

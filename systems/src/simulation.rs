@@ -10,6 +10,7 @@ use crate::params::{Damping, Dimension, Gravity, Materials, SimClock};
 use crate::particles::Particles;
 use crate::stages::physics_schedule;
 use crate::timestep::critical_time_step;
+use crate::tools::{Tool, ToolContacts, ToolLoad, ToolOrder};
 use crate::walls::{Wall, WallContacts, WallLoad, WallOrder};
 
 /// Everything needed to start a run; times and lengths in SI units.
@@ -20,6 +21,7 @@ pub struct AssemblySetup {
     pub particles: Particles,
     pub bonds: Bonds,
     pub walls: Vec<Wall>,
+    pub tools: Vec<Tool>,
     pub damping: Damping,
     pub gravity: DVec3,
     /// Verlet skin (m).
@@ -31,7 +33,12 @@ pub struct AssemblySetup {
 impl AssemblySetup {
     /// The critical time step of this setup (s), see [`critical_time_step`].
     pub fn critical_time_step(&self) -> f64 {
-        let wall_laws: Vec<_> = self.walls.iter().map(|w| w.law).collect();
+        let wall_laws: Vec<_> = self
+            .walls
+            .iter()
+            .map(|w| w.law)
+            .chain(self.tools.iter().map(|t| t.law))
+            .collect();
         critical_time_step(self.dimension, &self.particles, &self.materials, &wall_laws)
     }
 }
@@ -92,6 +99,16 @@ impl Simulation {
             })
             .collect();
         world.insert_resource(WallOrder(order));
+        let order = setup
+            .tools
+            .into_iter()
+            .map(|tool| {
+                world
+                    .spawn((tool, ToolLoad::default(), ToolContacts::default()))
+                    .id()
+            })
+            .collect();
+        world.insert_resource(ToolOrder(order));
         Self {
             world,
             schedule: physics_schedule(),
@@ -149,6 +166,22 @@ impl Simulation {
                 (
                     w.get::<Wall>().expect("wall"),
                     *w.get::<WallLoad>().expect("wall load"),
+                )
+            })
+            .collect()
+    }
+
+    /// Every tool with its last load, in creation order.
+    pub fn tools(&self) -> Vec<(&Tool, ToolLoad)> {
+        self.world
+            .resource::<ToolOrder>()
+            .0
+            .iter()
+            .map(|&e| {
+                let t = self.world.entity(e);
+                (
+                    t.get::<Tool>().expect("tool"),
+                    *t.get::<ToolLoad>().expect("tool load"),
                 )
             })
             .collect()

@@ -5,7 +5,7 @@
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::SingleThreadedExecutor;
 
-use crate::{bonds, contacts, integration, neighbours, walls};
+use crate::{bonds, contacts, integration, neighbours, tools, walls};
 
 /// The stages of a step, in execution order.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -49,12 +49,13 @@ pub fn physics_schedule() -> Schedule {
             .chain(),
     );
     schedule.add_systems((
-        walls::move_walls.in_set(Stage::Kinematics),
+        (walls::move_walls, tools::move_tools).in_set(Stage::Kinematics),
         neighbours::update_neighbours.in_set(Stage::Neighbours),
         (
             bonds::bond_forces,
             contacts::contact_forces,
             walls::wall_forces,
+            tools::tool_forces,
             integration::gravity_forces,
         )
             .chain()

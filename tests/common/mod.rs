@@ -62,6 +62,7 @@ pub fn assembly(
         particles,
         bonds,
         walls,
+        tools: Vec::new(),
         damping: Damping::None,
         gravity: DVec3::ZERO,
         skin: 0.2 * radii.iter().cloned().fold(f64::INFINITY, f64::min),

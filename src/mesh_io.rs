@@ -1,0 +1,210 @@
+//! Tool meshes on disk: STL (binary and ASCII) and Wavefront OBJ, read into checked closed
+//! surfaces and written from generated ones.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use glam::DVec3;
+
+use rockcut_systems::tool_geometry::ToolSurface;
+
+/// Reads a closed triangle mesh, scaling its coordinates by `scale`. Errors name the file, the
+/// place and the fix.
+pub fn load(path: &Path, scale: f64) -> Result<ToolSurface, String> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| format!("{}: cannot read the mesh: {e}", path.display()))?;
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let (vertices, triangles) = match ext.as_str() {
+        "stl" => read_stl(&bytes),
+        "obj" => read_obj(&bytes),
+        _ => Err("unknown mesh format; use an .stl (binary or ASCII) or .obj file".to_owned()),
+    }
+    .map_err(|e| format!("{}: {e}", path.display()))?;
+    let vertices = vertices.into_iter().map(|v| v * scale).collect();
+    ToolSurface::mesh(vertices, triangles).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Merges bit-identical corners, as STL stores every triangle's corners separately.
+fn weld(corners: Vec<[DVec3; 3]>) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let mut index = HashMap::new();
+    let mut vertices = Vec::new();
+    let triangles = corners
+        .into_iter()
+        .map(|t| {
+            t.map(|v| {
+                let key = v.to_array().map(f64::to_bits);
+                *index.entry(key).or_insert_with(|| {
+                    vertices.push(v);
+                    (vertices.len() - 1) as u32
+                })
+            })
+        })
+        .collect();
+    (vertices, triangles)
+}
+
+fn read_stl(bytes: &[u8]) -> Result<(Vec<DVec3>, Vec<[u32; 3]>), String> {
+    if bytes.len() >= 84 {
+        let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize;
+        if bytes.len() == 84 + 50 * n {
+            let f = |o: usize| {
+                f32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]) as f64
+            };
+            let corners = (0..n)
+                .map(|t| {
+                    let base = 84 + 50 * t + 12;
+                    [0, 1, 2].map(|c| {
+                        let o = base + 12 * c;
+                        DVec3::new(f(o), f(o + 4), f(o + 8))
+                    })
+                })
+                .collect();
+            return Ok(weld(corners));
+        }
+    }
+    let text = std::str::from_utf8(bytes).map_err(|_| {
+        "neither a binary STL (its size does not match its triangle count) nor an ASCII STL (not text)".to_owned()
+    })?;
+    if !text.trim_start().starts_with("solid") {
+        return Err(
+            "not an STL file: an ASCII STL starts with `solid`, a binary one has 84 + 50·n bytes"
+                .into(),
+        );
+    }
+    let mut corners = Vec::new();
+    let mut current = Vec::new();
+    for (no, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        if words.next() == Some("vertex") {
+            let xyz: Vec<f64> = words
+                .map(|w| w.parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| {
+                    format!(
+                        "line {}: a vertex needs three numbers, got `{}`",
+                        no + 1,
+                        line.trim()
+                    )
+                })?;
+            if xyz.len() != 3 {
+                return Err(format!(
+                    "line {}: a vertex needs three numbers, got `{}`",
+                    no + 1,
+                    line.trim()
+                ));
+            }
+            current.push(DVec3::new(xyz[0], xyz[1], xyz[2]));
+            if current.len() == 3 {
+                corners.push([current[0], current[1], current[2]]);
+                current.clear();
+            }
+        } else if line.trim() == "endloop" && !current.is_empty() {
+            return Err(format!(
+                "line {}: a facet needs exactly three vertices",
+                no + 1
+            ));
+        }
+    }
+    if corners.is_empty() {
+        return Err("the STL file holds no triangle".into());
+    }
+    Ok(weld(corners))
+}
+
+fn read_obj(bytes: &[u8]) -> Result<(Vec<DVec3>, Vec<[u32; 3]>), String> {
+    let text = std::str::from_utf8(bytes).map_err(|_| "an OBJ file must be text".to_owned())?;
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    for (no, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => {
+                let xyz: Result<Vec<f64>, _> = words.take(3).map(str::parse).collect();
+                match xyz {
+                    Ok(v) if v.len() == 3 => vertices.push(DVec3::new(v[0], v[1], v[2])),
+                    _ => {
+                        return Err(format!(
+                            "line {}: `v` needs three numbers, got `{}`",
+                            no + 1,
+                            line.trim()
+                        ))
+                    }
+                }
+            }
+            Some("f") => {
+                // `f a b c ...`, each corner `v`, `v/vt`, `v//vn` or `v/vt/vn`; 1-based or negative.
+                let corners: Result<Vec<u32>, String> =
+                    words
+                        .map(|w| {
+                            let v: i64 =
+                                w.split('/').next().unwrap_or("").parse().map_err(|_| {
+                                    format!("line {}: bad face corner `{w}`", no + 1)
+                                })?;
+                            let k = if v < 0 {
+                                vertices.len() as i64 + v
+                            } else {
+                                v - 1
+                            };
+                            if k < 0 || k >= vertices.len() as i64 {
+                                return Err(format!(
+                                    "line {}: face corner {v} refers to no vertex",
+                                    no + 1
+                                ));
+                            }
+                            Ok(k as u32)
+                        })
+                        .collect();
+                let corners = corners?;
+                if corners.len() < 3 {
+                    return Err(format!(
+                        "line {}: a face needs at least three corners",
+                        no + 1
+                    ));
+                }
+                for k in 1..corners.len() - 1 {
+                    triangles.push([corners[0], corners[k], corners[k + 1]]);
+                }
+            }
+            _ => {}
+        }
+    }
+    if triangles.is_empty() {
+        return Err("the OBJ file holds no face".into());
+    }
+    Ok((vertices, triangles))
+}
+
+/// A binary STL of `surface` (single precision, as the format has it).
+pub fn stl_bytes(surface: &ToolSurface, header: &str) -> Vec<u8> {
+    let mut out = vec![0u8; 80];
+    for (k, b) in header.bytes().take(80).enumerate() {
+        out[k] = b;
+    }
+    out.extend((surface.facets.len() as u32).to_le_bytes());
+    for k in 0..surface.facets.len() {
+        let n = surface.facet_normal(k);
+        for v in std::iter::once(n).chain(surface.corners(k)) {
+            for c in v.to_array() {
+                out.extend((c as f32).to_le_bytes());
+            }
+        }
+        out.extend([0, 0]);
+    }
+    out
+}
+
+/// A Wavefront OBJ of `surface`.
+pub fn obj_text(surface: &ToolSurface, comment: &str) -> String {
+    let mut s = format!("# {comment}\n");
+    for v in &surface.vertices {
+        s.push_str(&format!("v {:.9e} {:.9e} {:.9e}\n", v.x, v.y, v.z));
+    }
+    for f in &surface.facets {
+        s.push_str(&format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1));
+    }
+    s
+}

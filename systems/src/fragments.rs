@@ -1,0 +1,61 @@
+//! Fragments: clusters of particles held together by intact bonds. The largest cluster is the
+//! block; every other cluster has been detached from it.
+
+use crate::bonds::Bonds;
+
+/// Cluster label of every particle (labels are 0..count, the block's is `block`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Clusters {
+    pub label: Vec<u32>,
+    /// Particles in each cluster.
+    pub sizes: Vec<usize>,
+    /// The largest cluster.
+    pub block: u32,
+}
+
+impl Clusters {
+    /// Union–find over the intact bonds.
+    pub fn of(particle_count: usize, bonds: &Bonds) -> Self {
+        let mut parent: Vec<u32> = (0..particle_count as u32).collect();
+        fn root(parent: &mut [u32], mut i: u32) -> u32 {
+            while parent[i as usize] != i {
+                let up = parent[parent[i as usize] as usize];
+                parent[i as usize] = up;
+                i = up;
+            }
+            i
+        }
+        for b in bonds.list.iter().filter(|b| b.intact) {
+            let (ri, rj) = (root(&mut parent, b.i), root(&mut parent, b.j));
+            if ri != rj {
+                parent[ri.max(rj) as usize] = ri.min(rj);
+            }
+        }
+        let mut label = vec![u32::MAX; particle_count];
+        let mut of_root = std::collections::HashMap::new();
+        let mut sizes = Vec::new();
+        for i in 0..particle_count as u32 {
+            let r = root(&mut parent, i);
+            let next = of_root.len() as u32;
+            let l = *of_root.entry(r).or_insert(next);
+            if l as usize == sizes.len() {
+                sizes.push(0);
+            }
+            sizes[l as usize] += 1;
+            label[i as usize] = l;
+        }
+        let block = (0..sizes.len())
+            .max_by_key(|&k| (sizes[k], std::cmp::Reverse(k)))
+            .unwrap_or(0) as u32;
+        Self {
+            label,
+            sizes,
+            block,
+        }
+    }
+
+    /// Whether particle `i` has been detached from the block.
+    pub fn detached(&self, i: usize) -> bool {
+        self.label[i] != self.block
+    }
+}

@@ -1,0 +1,446 @@
+//! Rigid tool surfaces: triangle meshes (3D) and closed polylines (2D) in the tool's body frame,
+//! their checks, the closest point of a facet to a particle centre, and a cell grid over the
+//! facets so that a particle only tests the facets near it.
+
+use glam::DVec3;
+
+use crate::params::Dimension;
+
+/// A closed tool surface in body coordinates (m). In 3D `facets` are triangles with outward
+/// (counter-clockwise seen from outside) winding; in 2D they are the segments `[a, b, b]` of a
+/// counter-clockwise closed polyline in the x–y plane.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ToolSurface {
+    pub dimension: Dimension,
+    pub vertices: Vec<DVec3>,
+    pub facets: Vec<[u32; 3]>,
+}
+
+/// Why a surface cannot be a rigid tool.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SurfaceError {
+    Empty,
+    /// A facet refers to a vertex that does not exist.
+    BadIndex {
+        facet: usize,
+    },
+    /// A triangle (or segment) of zero area (length).
+    Degenerate {
+        facet: usize,
+    },
+    /// An edge not shared by exactly two facets with opposite directions.
+    Open {
+        edges: usize,
+    },
+    /// The facets wind inwards: the enclosed volume (area) is negative.
+    Inverted,
+}
+
+impl std::fmt::Display for SurfaceError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SurfaceError::Empty => write!(f, "the surface has no facets"),
+            SurfaceError::BadIndex { facet } => write!(f, "facet {facet} refers to a vertex that does not exist"),
+            SurfaceError::Degenerate { facet } => write!(f, "facet {facet} has zero area"),
+            SurfaceError::Open { edges } => write!(
+                f,
+                "the surface is not closed: {edges} edges do not have exactly one opposite neighbour (a rigid tool needs a watertight mesh)"
+            ),
+            SurfaceError::Inverted => write!(
+                f,
+                "the surface is inside out (its facets wind inwards); reverse the vertex order of every facet"
+            ),
+        }
+    }
+}
+
+impl ToolSurface {
+    /// A checked triangle mesh.
+    pub fn mesh(vertices: Vec<DVec3>, triangles: Vec<[u32; 3]>) -> Result<Self, SurfaceError> {
+        let s = Self {
+            dimension: Dimension::D3,
+            vertices,
+            facets: triangles,
+        };
+        s.check()?;
+        Ok(s)
+    }
+
+    /// A closed polyline through `points` (x–y plane); either orientation is accepted and made
+    /// counter-clockwise.
+    pub fn polyline(points: Vec<DVec3>) -> Result<Self, SurfaceError> {
+        let n = points.len() as u32;
+        let mut s = Self {
+            dimension: Dimension::D2,
+            vertices: points
+                .into_iter()
+                .map(|p| DVec3::new(p.x, p.y, 0.0))
+                .collect(),
+            facets: (0..n).map(|k| [k, (k + 1) % n, (k + 1) % n]).collect(),
+        };
+        if n < 3 {
+            return Err(SurfaceError::Empty);
+        }
+        if s.enclosed() < 0.0 {
+            s.vertices.reverse();
+        }
+        s.check()?;
+        Ok(s)
+    }
+
+    /// Signed enclosed volume (3D, m³) or area (2D, m²); positive for outward winding.
+    pub fn enclosed(&self) -> f64 {
+        match self.dimension {
+            Dimension::D3 => self
+                .facets
+                .iter()
+                .map(|f| {
+                    let [a, b, c] = f.map(|k| self.vertices[k as usize]);
+                    a.dot(b.cross(c)) / 6.0
+                })
+                .sum(),
+            Dimension::D2 => self
+                .facets
+                .iter()
+                .map(|f| {
+                    let (a, b) = (self.vertices[f[0] as usize], self.vertices[f[1] as usize]);
+                    0.5 * (a.x * b.y - b.x * a.y)
+                })
+                .sum(),
+        }
+    }
+
+    fn check(&self) -> Result<(), SurfaceError> {
+        if self.facets.is_empty() {
+            return Err(SurfaceError::Empty);
+        }
+        let n = self.vertices.len() as u32;
+        for (k, f) in self.facets.iter().enumerate() {
+            if f.iter().any(|&v| v >= n) {
+                return Err(SurfaceError::BadIndex { facet: k });
+            }
+            let [a, b, c] = f.map(|v| self.vertices[v as usize]);
+            let size = match self.dimension {
+                Dimension::D3 => (b - a).cross(c - a).length(),
+                Dimension::D2 => (b - a).length(),
+            };
+            if size <= 0.0 {
+                return Err(SurfaceError::Degenerate { facet: k });
+            }
+        }
+        if self.dimension == Dimension::D3 {
+            // Every directed edge must meet its reverse exactly once.
+            let mut edges = std::collections::HashMap::<(u32, u32), i32>::new();
+            for f in &self.facets {
+                for e in 0..3 {
+                    let (a, b) = (f[e], f[(e + 1) % 3]);
+                    *edges.entry((a.min(b), a.max(b))).or_default() += if a < b { 1 } else { -1 };
+                }
+            }
+            let mut uses = std::collections::HashMap::<(u32, u32), u32>::new();
+            for f in &self.facets {
+                for e in 0..3 {
+                    let (a, b) = (f[e], f[(e + 1) % 3]);
+                    *uses.entry((a.min(b), a.max(b))).or_default() += 1;
+                }
+            }
+            let bad = edges
+                .iter()
+                .filter(|(k, &balance)| balance != 0 || uses[k] != 2)
+                .count();
+            if bad > 0 {
+                return Err(SurfaceError::Open { edges: bad });
+            }
+        }
+        if self.enclosed() <= 0.0 {
+            return Err(SurfaceError::Inverted);
+        }
+        Ok(())
+    }
+
+    /// Corners of facet `k`.
+    #[inline]
+    pub fn corners(&self, k: usize) -> [DVec3; 3] {
+        self.facets[k].map(|v| self.vertices[v as usize])
+    }
+
+    /// Outward unit normal of facet `k`.
+    pub fn facet_normal(&self, k: usize) -> DVec3 {
+        let [a, b, c] = self.corners(k);
+        match self.dimension {
+            Dimension::D3 => (b - a).cross(c - a).normalize(),
+            Dimension::D2 => {
+                let t = (b - a).normalize();
+                DVec3::new(t.y, -t.x, 0.0)
+            }
+        }
+    }
+
+    /// Radius of the smallest sphere about the body origin holding the surface (m).
+    pub fn reach(&self) -> f64 {
+        self.vertices.iter().map(|v| v.length()).fold(0.0, f64::max)
+    }
+}
+
+/// Where on a facet its closest point lies: a corner (0, 1, 2), an edge (from corner k to
+/// corner k + 1) or the face itself.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Feature {
+    Corner(u8),
+    Edge(u8),
+    Face,
+}
+
+/// The point of segment ab closest to p; in 2D a segment's "face" is its interior.
+#[inline]
+pub fn closest_on_segment(p: DVec3, a: DVec3, b: DVec3) -> (DVec3, Feature) {
+    let ab = b - a;
+    let t = (p - a).dot(ab) / ab.length_squared();
+    if t <= 0.0 {
+        (a, Feature::Corner(0))
+    } else if t >= 1.0 {
+        (b, Feature::Corner(1))
+    } else {
+        (a + ab * t, Feature::Face)
+    }
+}
+
+/// The point of triangle abc closest to p (Ericson, Real-Time Collision Detection, 5.1.5): on
+/// the face, an edge or a corner, whichever region p projects into.
+#[inline]
+pub fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> (DVec3, Feature) {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (a, Feature::Corner(0));
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return (b, Feature::Corner(1));
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return (a + ab * (d1 / (d1 - d3)), Feature::Edge(0));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return (c, Feature::Corner(2));
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return (a + ac * (d2 / (d2 - d6)), Feature::Edge(2));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return (
+            b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))),
+            Feature::Edge(1),
+        );
+    }
+    let denom = 1.0 / (va + vb + vc);
+    (a + ab * (vb * denom) + ac * (vc * denom), Feature::Face)
+}
+
+/// Angle-weighted pseudo-normals of a closed surface (Bærentzen and Aanæs 2005): with them the
+/// sign of (p − closest point)·n tells inside from outside correctly at edges and corners too,
+/// concave ones included.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PseudoNormals {
+    /// Per facet: its own normal and the normals of its three edges.
+    facets: Vec<[DVec3; 4]>,
+    /// Per vertex.
+    vertices: Vec<DVec3>,
+}
+
+impl PseudoNormals {
+    pub fn of(surface: &ToolSurface) -> Self {
+        let n = surface.facets.len();
+        let normals: Vec<DVec3> = (0..n).map(|k| surface.facet_normal(k)).collect();
+        let mut vertex = vec![DVec3::ZERO; surface.vertices.len()];
+        let mut edge_sum = std::collections::HashMap::<(u32, u32), DVec3>::new();
+        let corners = if surface.dimension == Dimension::D3 {
+            3
+        } else {
+            2
+        };
+        for (k, f) in surface.facets.iter().enumerate() {
+            let pts = surface.corners(k);
+            for c in 0..corners {
+                // The angle of the facet at this corner (π/2… for segments each end counts once).
+                let angle = if corners == 3 {
+                    (pts[(c + 1) % 3] - pts[c]).angle_between(pts[(c + 2) % 3] - pts[c])
+                } else {
+                    1.0
+                };
+                vertex[f[c] as usize] += normals[k] * angle;
+            }
+            if corners == 3 {
+                for e in 0..3 {
+                    let (a, b) = (f[e], f[(e + 1) % 3]);
+                    *edge_sum.entry((a.min(b), a.max(b))).or_default() += normals[k];
+                }
+            }
+        }
+        let facets = surface
+            .facets
+            .iter()
+            .enumerate()
+            .map(|(k, f)| {
+                let edge = |e: usize| {
+                    if corners == 3 {
+                        let (a, b) = (f[e], f[(e + 1) % 3]);
+                        edge_sum[&(a.min(b), a.max(b))].normalize_or(normals[k])
+                    } else {
+                        normals[k]
+                    }
+                };
+                [normals[k], edge(0), edge(1), edge(2)]
+            })
+            .collect();
+        Self {
+            facets,
+            vertices: vertex.into_iter().map(|v| v.normalize_or_zero()).collect(),
+        }
+    }
+
+    /// The pseudo-normal at `feature` of facet `k`.
+    pub fn at(&self, surface: &ToolSurface, k: usize, feature: Feature) -> DVec3 {
+        match feature {
+            Feature::Face => self.facets[k][0],
+            Feature::Edge(e) => self.facets[k][1 + e as usize],
+            Feature::Corner(c) => self.vertices[surface.facets[k][c as usize] as usize],
+        }
+    }
+}
+
+/// The closest surface point to a body-frame point, with the facet and feature it lies on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfacePoint {
+    pub point: DVec3,
+    pub facet: usize,
+    pub feature: Feature,
+    pub distance: f64,
+}
+
+/// Facets sorted into cubic cells of the body frame: a facet is listed in every cell its
+/// bounding box touches.
+#[derive(Clone, Debug)]
+pub struct FacetGrid {
+    origin: DVec3,
+    cell: f64,
+    dims: [usize; 3],
+    start: Vec<u32>,
+    facets: Vec<u32>,
+}
+
+impl FacetGrid {
+    /// Cells of edge `cell` (m), a little larger than the largest particle diameter is a good
+    /// choice.
+    pub fn build(surface: &ToolSurface, cell: f64) -> Self {
+        let (mut lo, mut hi) = (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN));
+        for &v in &surface.vertices {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+        let dims = {
+            let n = ((hi - lo) / cell).floor().as_uvec3() + 1;
+            [n.x as usize, n.y as usize, n.z as usize]
+        };
+        let mut grid = Self {
+            origin: lo,
+            cell,
+            dims,
+            start: Vec::new(),
+            facets: Vec::new(),
+        };
+        let mut lists = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
+        for k in 0..surface.facets.len() {
+            let [a, b, c] = surface.corners(k);
+            let (flo, fhi) = (grid.coords(a.min(b).min(c)), grid.coords(a.max(b).max(c)));
+            for z in flo[2]..=fhi[2] {
+                for y in flo[1]..=fhi[1] {
+                    for x in flo[0]..=fhi[0] {
+                        lists[grid.index([x, y, z])].push(k as u32);
+                    }
+                }
+            }
+        }
+        grid.start = std::iter::once(0)
+            .chain(lists.iter().scan(0u32, |acc, l| {
+                *acc += l.len() as u32;
+                Some(*acc)
+            }))
+            .collect();
+        grid.facets = lists.concat();
+        grid
+    }
+
+    fn coords(&self, x: DVec3) -> [usize; 3] {
+        let mut c = [0usize; 3];
+        for k in 0..3 {
+            let v = ((x[k] - self.origin[k]) / self.cell).floor();
+            c[k] = (v.max(0.0) as usize).min(self.dims[k] - 1);
+        }
+        c
+    }
+
+    /// The body-frame box the grid covers (min, max).
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        let size = DVec3::new(
+            self.dims[0] as f64,
+            self.dims[1] as f64,
+            self.dims[2] as f64,
+        ) * self.cell;
+        (self.origin, self.origin + size)
+    }
+
+    fn index(&self, [x, y, z]: [usize; 3]) -> usize {
+        (z * self.dims[1] + y) * self.dims[0] + x
+    }
+
+    /// The closest surface point to `p` among the facets in the cells within `reach` of it, or
+    /// `None` when no facet is listed there.
+    pub fn closest(&self, surface: &ToolSurface, p: DVec3, reach: f64) -> Option<SurfacePoint> {
+        let (lo, hi) = (self.coords(p - reach), self.coords(p + reach));
+        // Far outside the grid's box nothing is near.
+        for k in 0..3 {
+            let below = p[k] + reach < self.origin[k];
+            let above = p[k] - reach > self.origin[k] + self.cell * self.dims[k] as f64;
+            if below || above {
+                return None;
+            }
+        }
+        let mut best: Option<SurfacePoint> = None;
+        let mut seen_last = u32::MAX;
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                for x in lo[0]..=hi[0] {
+                    let c = self.index([x, y, z]);
+                    for &k in &self.facets[self.start[c] as usize..self.start[c + 1] as usize] {
+                        if k == seen_last {
+                            continue;
+                        }
+                        seen_last = k;
+                        let [a, b, cc] = surface.corners(k as usize);
+                        let (q, feature) = match surface.dimension {
+                            Dimension::D3 => closest_on_triangle(p, a, b, cc),
+                            Dimension::D2 => closest_on_segment(p, a, b),
+                        };
+                        let d = p.distance(q);
+                        if best.is_none_or(|b| d < b.distance) {
+                            best = Some(SurfacePoint {
+                                point: q,
+                                facet: k as usize,
+                                feature,
+                                distance: d,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        best
+    }
+}

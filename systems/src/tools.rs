@@ -1,0 +1,297 @@
+//! Rigid cutting tools (picks, disc cutters, any closed mesh or 2D section) with prescribed
+//! motion, and their frictional contact with particles (paper sections 4, 7–10).
+//!
+//! A particle touches a tool at most once: at the closest point of the whole surface (a face,
+//! an edge or a vertex), so shared edges are never counted twice and the force is continuous as
+//! a particle slides from one facet to the next.
+
+use bevy_ecs::prelude::*;
+use glam::{DQuat, DVec3};
+use rayon::prelude::*;
+
+use crate::contacts::frictional_contact;
+use crate::interaction::{PairForce, PairKinematics};
+use crate::neighbours::NeighbourList;
+use crate::params::{ContactLaw, Damping, SimClock};
+use crate::particles::Particles;
+use crate::tool_geometry::{FacetGrid, PseudoNormals, ToolSurface};
+
+/// Prescribed rigid motion: the tool turns at `omega` (rad/s, right-handed about `axis`) about
+/// an axis through `center`, while that centre translates at `velocity` (m/s). A pure
+/// translation has `omega` = 0; a cutterhead turns about its own axis; a disc rolling along a
+/// line turns about its axle at ω = v/R while the axle moves at v.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ToolMotion {
+    pub velocity: DVec3,
+    /// The rotation centre at t = 0 (m).
+    pub center: DVec3,
+    /// Unit rotation axis.
+    pub axis: DVec3,
+    pub omega: f64,
+}
+
+impl ToolMotion {
+    pub fn translation(velocity: DVec3) -> Self {
+        Self {
+            velocity,
+            center: DVec3::ZERO,
+            axis: DVec3::Z,
+            omega: 0.0,
+        }
+    }
+}
+
+/// A rigid tool: its surface in body coordinates, placed in the world by a pose that its motion
+/// prescribes.
+#[derive(Component, Clone, Debug)]
+pub struct Tool {
+    pub name: String,
+    pub surface: ToolSurface,
+    pub grid: FacetGrid,
+    pub pseudo_normals: PseudoNormals,
+    pub law: ContactLaw,
+    pub motion: ToolMotion,
+    /// World position of the body origin at t = 0 (m).
+    pub origin: DVec3,
+    /// Body-to-world rotation at t = 0.
+    pub base_rotation: DQuat,
+    /// Current pose: body origin (m) and body-to-world rotation.
+    pub position: DVec3,
+    pub rotation: DQuat,
+}
+
+impl Tool {
+    /// A tool at rest at its initial pose; `cell` sizes its facet grid (about the largest
+    /// particle diameter).
+    pub fn new(
+        name: impl Into<String>,
+        surface: ToolSurface,
+        law: ContactLaw,
+        motion: ToolMotion,
+        origin: DVec3,
+        base_rotation: DQuat,
+        cell: f64,
+    ) -> Self {
+        let grid = FacetGrid::build(&surface, cell);
+        let pseudo_normals = PseudoNormals::of(&surface);
+        Self {
+            name: name.into(),
+            surface,
+            grid,
+            pseudo_normals,
+            law,
+            motion,
+            origin,
+            base_rotation,
+            position: origin,
+            rotation: base_rotation,
+        }
+    }
+
+    /// Places the tool where its motion puts it at time `t`.
+    pub fn set_time(&mut self, t: f64) {
+        let m = &self.motion;
+        let turn = DQuat::from_axis_angle(m.axis, m.omega * t);
+        let center = m.center + m.velocity * t;
+        self.position = center + turn * (self.origin - m.center);
+        self.rotation = turn * self.base_rotation;
+    }
+
+    /// Velocity of the tool's material point at world position `x` now (m/s); valid after
+    /// [`Tool::set_time`] for the same t as `time`.
+    pub fn velocity_at(&self, x: DVec3, time: f64) -> DVec3 {
+        let m = &self.motion;
+        let center = m.center + m.velocity * time;
+        m.velocity + (m.axis * m.omega).cross(x - center)
+    }
+
+    /// The world-frame box holding the tool now (min, max).
+    pub fn world_bounds(&self) -> (DVec3, DVec3) {
+        let (lo, hi) = self.grid.bounds();
+        (0..8)
+            .map(|k| {
+                let corner = DVec3::new(
+                    if k & 1 == 0 { lo.x } else { hi.x },
+                    if k & 2 == 0 { lo.y } else { hi.y },
+                    if k & 4 == 0 { lo.z } else { hi.z },
+                );
+                self.to_world(corner)
+            })
+            .fold(
+                (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)),
+                |(a, b), c| (a.min(c), b.max(c)),
+            )
+    }
+
+    /// World coordinates of a body-frame point.
+    pub fn to_world(&self, p: DVec3) -> DVec3 {
+        self.position + self.rotation * p
+    }
+}
+
+/// The tool entities in the order the scene lists them.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct ToolOrder(pub Vec<Entity>);
+
+/// Force and moment the particles exert on a tool in the last step (N; N·m about the tool's
+/// body origin), the touching particles, and the work the tool has done on the rock (J).
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct ToolLoad {
+    pub force: DVec3,
+    pub moment: DVec3,
+    pub contacts: usize,
+    /// Power delivered to the particles in the last step (W).
+    pub power: f64,
+    /// Work done on the particles since the start (J).
+    pub work: f64,
+}
+
+/// The particles that may touch a tool before the next refresh and their tangential history.
+/// Candidates are the particles closer than r + skin to the tool's surface (found through the
+/// tool's world bounding box and then its facet grid); the list is refreshed when the particles'
+/// Verlet list is rebuilt or any tool point has moved more than skin/2 since the last refresh.
+#[derive(Component, Clone, Debug, Default)]
+pub struct ToolContacts {
+    pub candidates: Vec<u32>,
+    /// u_t of each candidate (m).
+    pub shear: Vec<DVec3>,
+    built: Option<(DVec3, DQuat, u64)>,
+}
+
+impl ToolContacts {
+    fn refresh(&mut self, tool: &Tool, particles: &Particles, skin: f64, rebuilds: u64) {
+        let reach = tool.surface.reach();
+        let fresh = self.built.is_some_and(|(position, rotation, count)| {
+            let turned = (rotation.inverse() * tool.rotation).to_axis_angle().1.abs();
+            let moved = position.distance(tool.position) + turned * reach;
+            count == rebuilds && moved <= 0.5 * skin
+        });
+        if fresh {
+            return;
+        }
+        let old: std::collections::HashMap<u32, DVec3> = self
+            .candidates
+            .iter()
+            .copied()
+            .zip(self.shear.iter().copied())
+            .collect();
+        let (lo, hi) = tool.world_bounds();
+        let r_max = particles.radius.iter().cloned().fold(0.0, f64::max);
+        let (lo, hi) = (lo - (r_max + skin), hi + (r_max + skin));
+        self.candidates = (0..particles.len() as u32)
+            .into_par_iter()
+            .filter(|&i| {
+                let i = i as usize;
+                let x = particles.position[i];
+                x.cmpge(lo).all()
+                    && x.cmple(hi).all()
+                    && tool_contact_geometry(tool, x, particles.radius[i] + skin).is_some()
+            })
+            .collect();
+        self.shear = self
+            .candidates
+            .iter()
+            .map(|i| old.get(i).copied().unwrap_or(DVec3::ZERO))
+            .collect();
+        self.built = Some((tool.position, tool.rotation, rebuilds));
+    }
+}
+
+/// Kinematics stage: every tool at its pose for the current time.
+pub fn move_tools(clock: Res<SimClock>, mut tools: Query<&mut Tool>) {
+    for mut tool in &mut tools {
+        tool.set_time(clock.time);
+    }
+}
+
+/// Where a particle of radius `r` at `x` touches `tool`: the unit normal from the tool surface
+/// towards the particle centre, the overlap (m) and the contact point on the tool surface.
+pub fn tool_contact_geometry(tool: &Tool, x: DVec3, r: f64) -> Option<(DVec3, f64, DVec3)> {
+    let q = tool.rotation.inverse() * (x - tool.position);
+    let hit = tool.grid.closest(&tool.surface, q, r)?;
+    let facet_normal = tool
+        .pseudo_normals
+        .at(&tool.surface, hit.facet, hit.feature);
+    let outward = q - hit.point;
+    let inside = outward.dot(facet_normal) < 0.0;
+    let overlap = if inside {
+        r + hit.distance
+    } else {
+        r - hit.distance
+    };
+    if overlap <= 0.0 {
+        return None;
+    }
+    let normal = if hit.distance > 0.0 {
+        if inside {
+            -outward / hit.distance
+        } else {
+            outward / hit.distance
+        }
+    } else {
+        facet_normal
+    };
+    Some((tool.rotation * normal, overlap, tool.to_world(hit.point)))
+}
+
+/// Forces stage: frictional contact of every candidate particle with every tool.
+pub fn tool_forces(
+    clock: Res<SimClock>,
+    damping: Res<Damping>,
+    mut assembly: Query<(&mut Particles, &NeighbourList)>,
+    mut tools: Query<(&Tool, &mut ToolLoad, &mut ToolContacts)>,
+) {
+    for (mut particles, neighbours) in &mut assembly {
+        for (tool, mut load, mut history) in &mut tools {
+            history.refresh(tool, &particles, neighbours.skin, neighbours.rebuilds);
+            let p = &*particles;
+            let ToolContacts {
+                candidates, shear, ..
+            } = &mut *history;
+            let contacts: Vec<(usize, PairForce, DVec3, DVec3)> = candidates
+                .par_iter()
+                .zip(shear.par_iter_mut())
+                .with_min_len(64)
+                .filter_map(|(&i, shear)| {
+                    let i = i as usize;
+                    let r = p.radius[i];
+                    let Some((normal, overlap, point)) =
+                        tool_contact_geometry(tool, p.position[i], r)
+                    else {
+                        *shear = DVec3::ZERO;
+                        return None;
+                    };
+                    // The tool plays particle j with zero radius beyond the contact point.
+                    let arm = -normal * r;
+                    let tool_velocity = tool.velocity_at(point, clock.time);
+                    let kin = PairKinematics {
+                        normal: -normal,
+                        distance: r - overlap,
+                        relative_velocity: tool_velocity
+                            - (p.velocity[i] + p.angular_velocity[i].cross(arm)),
+                    };
+                    let dashpot = damping.normal_dashpot(|| p.mass[i], tool.law.kn);
+                    let out =
+                        frictional_contact(&kin, r, 0.0, &tool.law, dashpot, *shear, clock.dt);
+                    *shear = out.shear;
+                    Some((i, out.force, point, tool_velocity))
+                })
+                .collect();
+            let mut sum = ToolLoad {
+                work: load.work,
+                ..ToolLoad::default()
+            };
+            let p = &mut *particles;
+            for (i, f, point, tool_velocity) in contacts {
+                p.force[i] += f.on_i;
+                p.torque[i] += f.torque(p.radius[i]);
+                sum.force -= f.on_i;
+                sum.moment += (point - tool.position).cross(-f.on_i);
+                sum.contacts += 1;
+                sum.power += f.on_i.dot(tool_velocity);
+            }
+            sum.work += sum.power * clock.dt;
+            *load = sum;
+        }
+    }
+}
