@@ -12,7 +12,11 @@ use rockcut_systems::packing::{pack, PackingKind, Region};
 use rockcut_systems::params::{ContactLaw, Damping, Dimension, Material, Materials};
 use rockcut_systems::particles::Particles;
 use rockcut_systems::simulation::bond_range;
+use rockcut_systems::tools::{Tool, ToolMotion};
 use rockcut_systems::walls::Wall;
+
+use crate::tool_shapes::Pick;
+use glam::DQuat;
 use rockcut_systems::{AssemblySetup, Simulation, Stage};
 
 use crate::rerun_log::{log_to_rerun, RerunLogger};
@@ -194,6 +198,12 @@ pub fn run(sizes: &[usize], threads: &[usize], json: bool) -> Result<(), AppErro
                     "spheres"
                 }
             ));
+            let most = *threads.iter().max().unwrap_or(&1);
+            let (overhead, touching) = pool(most)?.install(|| tool_overhead(&setup));
+            notes.push(format!(
+                "a pick pressed into the {count}-particle block ({touching} particles touching it): {:+.1} % time per step ({most} threads)",
+                100.0 * overhead
+            ));
             for &t in threads {
                 let mut sim = Simulation::new(setup.clone());
                 let steps = (2.0e7 / count as f64).clamp(20.0, 2000.0) as usize;
@@ -230,14 +240,71 @@ pub fn run(sizes: &[usize], threads: &[usize], json: bool) -> Result<(), AppErro
     Ok(())
 }
 
+/// How much longer a step takes with a standard pick pressed into the side of the block
+/// (relative: 0.05 is 5 % slower), and how many particles touch the pick at the end.
+pub fn tool_overhead(setup: &AssemblySetup) -> (f64, usize) {
+    let steps = (1.0e7 / setup.particles.len() as f64).clamp(20.0, 1000.0) as usize;
+    let base = steps_per_second(&mut Simulation::new(setup.clone()), steps);
+    let mut with_tool = setup.clone();
+    let (lo, hi) = setup.particles.position.iter().fold(
+        (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)),
+        |(a, b), &x| (a.min(x), b.max(x)),
+    );
+    let pick = Pick::standard();
+    let surface = match setup.dimension {
+        Dimension::D2 => pick.section(),
+        Dimension::D3 => pick.mesh(),
+    }
+    .expect("standard pick");
+    // The pick's leftmost point 1 µm inside the outermost particle of the block's +x face near
+    // mid-height: a steady, light contact, so that the particles move (and the neighbour list
+    // is rebuilt) as they would without the tool.
+    let mid = 0.5 * (lo + hi);
+    let p = &setup.particles;
+    let target = (0..p.len())
+        .filter(|&i| {
+            (p.position[i].y - mid.y).abs() < 3e-3 && (p.position[i].z - mid.z).abs() < 3e-3
+        })
+        .max_by(|&a, &b| {
+            (p.position[a].x + p.radius[a]).total_cmp(&(p.position[b].x + p.radius[b]))
+        })
+        .expect("the block has particles at mid-height");
+    let touch = p.position[target] + DVec3::X * (p.radius[target] - 1e-6);
+    // Turned half round about z, in 2D and 3D alike, so that the tip points to −x.
+    let turn = DQuat::from_rotation_z(std::f64::consts::PI);
+    let leftmost = surface
+        .vertices
+        .iter()
+        .map(|&v| turn * v)
+        .min_by(|a, b| a.x.total_cmp(&b.x))
+        .expect("the pick has vertices");
+    let apex = touch - leftmost;
+    let law = ContactLaw {
+        kn: setup.materials.list[0].kn,
+        kt: setup.materials.list[0].kn,
+        friction: 0.4,
+    };
+    with_tool.tools.push(Tool::new(
+        "pick",
+        surface,
+        law,
+        ToolMotion::translation(DVec3::ZERO),
+        apex,
+        turn,
+        2.0 * R_MAX,
+    ));
+    let mut sim = Simulation::new(with_tool);
+    let with = steps_per_second(&mut sim, steps);
+    (base / with - 1.0, sim.tools()[0].1.contacts)
+}
+
 /// The step rate of a 10k-disc block with and without the Rerun logger at its default
 /// interval, saving to a temporary file.
 fn rerun_overhead() -> Result<String, AppError> {
     let (setup, _) = bonded_block(Dimension::D2, 10_000, 2);
     let interval = crate::scene::OutputSpec::default().rerun_interval;
     let steps = 2000;
-    let mut plain = Simulation::new(setup.clone());
-    let base = steps_per_second(&mut plain, steps);
+    let base = steps_per_second(&mut Simulation::new(setup.clone()), steps);
     let dir = std::env::temp_dir().join(format!("rockcut-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|e| AppError(format!("{}: {e}", dir.display())))?;
     let path = dir.join("bench.rrd");

@@ -304,3 +304,25 @@ fn bad_meshes_are_refused_with_a_reason() {
         "{err}"
     );
 }
+
+#[test]
+fn the_cutterhead_pick_turns_and_swings_at_the_papers_speeds() {
+    // Section 8: ω = 1.6204 1/s at 0.7 m (1.134 m/s) plus a 0.2 m/s swing.
+    let file = SceneFile::load(Path::new("scenes/cutterhead_2d.ron")).unwrap();
+    let mut tool = prepare(&file).unwrap().setup.tools.remove(0);
+    tool.set_time(0.0);
+    let apex = tool.position;
+    assert_vec_close(
+        tool.velocity_at(apex, 0.0),
+        DVec3::new(1.6204 * 0.7 + 0.2, 0.0, 0.0),
+        1e-12,
+        "apex velocity",
+    );
+    // A quarter second later the head has turned 0.405 rad and moved 5 cm.
+    let t = 0.25;
+    tool.set_time(t);
+    let centre = DVec3::new(-0.004 + 0.2 * t, 0.732, 0.0);
+    assert_close(tool.position.distance(centre), 0.7, 1e-12, "pick radius");
+    let angle = (tool.position - centre).angle_between(DVec3::new(0.0, -1.0, 0.0));
+    assert_close(angle, 1.6204 * t, 1e-9, "head angle");
+}
