@@ -12,7 +12,7 @@ use rockcut_systems::packing::{pack, PackingKind, Region};
 use rockcut_systems::params::{ContactLaw, Damping, Dimension, Material, Materials};
 use rockcut_systems::particles::Particles;
 use rockcut_systems::simulation::bond_range;
-use rockcut_systems::tools::{Tool, ToolMotion};
+use rockcut_systems::tools::{Tool, ToolFacets, ToolMotion};
 use rockcut_systems::walls::Wall;
 
 use crate::tool_shapes::Pick;
@@ -284,18 +284,19 @@ pub fn tool_overhead(setup: &AssemblySetup) -> (f64, usize) {
         kt: setup.materials.list[0].kn,
         friction: 0.4,
     };
-    with_tool.tools.push(Tool::new(
-        "pick",
-        surface,
-        law,
-        ToolMotion::translation(DVec3::ZERO),
-        apex,
-        turn,
-        2.0 * R_MAX,
+    with_tool.tools.push((
+        Tool::new(
+            "pick",
+            law,
+            ToolMotion::translation(DVec3::ZERO),
+            apex,
+            turn,
+        ),
+        ToolFacets::new(surface, 2.0 * R_MAX),
     ));
     let mut sim = Simulation::new(with_tool);
     let with = steps_per_second(&mut sim, steps);
-    (base / with - 1.0, sim.tools()[0].1.contacts)
+    (base / with - 1.0, sim.tools()[0].2.contacts)
 }
 
 /// The step rate of a 10k-disc block with and without the Rerun logger at its default

@@ -8,7 +8,7 @@ use rockcut_systems::bonds::Bonds;
 use rockcut_systems::fragments::Clusters;
 use rockcut_systems::params::{Dimension, SimClock};
 use rockcut_systems::particles::Particles;
-use rockcut_systems::tools::{Tool, ToolLoad, ToolOrder};
+use rockcut_systems::tools::{Tool, ToolFacets, ToolLoad, ToolOrder};
 use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
 
 use crate::scene::ColorBy;
@@ -235,7 +235,7 @@ pub fn log_tools_to_rerun(
     clock: Res<SimClock>,
     dim: Res<Dimension>,
     tool_order: Res<ToolOrder>,
-    tools: Query<(&Tool, &ToolLoad)>,
+    tools: Query<(&Tool, &ToolFacets, &ToolLoad)>,
 ) {
     if !clock.step.is_multiple_of(logger.interval) {
         return;
@@ -243,13 +243,13 @@ pub fn log_tools_to_rerun(
     let rec = logger.rec.clone();
     rec.set_time_sequence("step", clock.step as i64);
     rec.set_duration_secs("sim_time", clock.time);
-    for (tool, load) in tool_order.0.iter().filter_map(|&e| tools.get(e).ok()) {
+    for (tool, facets, load) in tool_order.0.iter().filter_map(|&e| tools.get(e).ok()) {
         let path = format!("tools/{}", tool.name);
         logger.largest_tool_force = logger.largest_tool_force.max(load.force.length());
-        let arrow = load.force * (tool.surface.reach() / logger.largest_tool_force.max(1e-30));
+        let arrow = load.force * (facets.surface.reach() / logger.largest_tool_force.max(1e-30));
         let result = match *dim {
             Dimension::D2 => {
-                let mut outline: Vec<[f32; 2]> = tool
+                let mut outline: Vec<[f32; 2]> = facets
                     .surface
                     .vertices
                     .iter()
@@ -271,8 +271,8 @@ pub fn log_tools_to_rerun(
                 } else {
                     rec.log_static(
                         format!("{path}/body"),
-                        &rerun::Mesh3D::new(tool.surface.vertices.iter().map(|&v| f32x3(v)))
-                            .with_triangle_indices(tool.surface.facets.iter().copied())
+                        &rerun::Mesh3D::new(facets.surface.vertices.iter().map(|&v| f32x3(v)))
+                            .with_triangle_indices(facets.surface.facets.iter().copied())
                             .with_albedo_factor([200u8, 200, 210]),
                     )
                 };

@@ -14,7 +14,7 @@ use crate::scene::{DtSpec, EndSpec, MotionSpec, SceneError, SceneFile, ToolShape
 use crate::tool_shapes::{Disc, Pick};
 use glam::DQuat;
 use rockcut_systems::params::Dimension;
-use rockcut_systems::tools::{Tool, ToolMotion};
+use rockcut_systems::tools::{Tool, ToolFacets, ToolMotion};
 
 /// The axes a tool's force is reported along, and what its components are called. Components
 /// are (−F·x, F·y, F·z) for picks and meshes — cutting (resisting the motion), normal (pushing
@@ -52,7 +52,7 @@ fn build_tool(
     k: usize,
     spec: &ToolSpec,
     cell: f64,
-) -> Result<(Tool, ToolFrame), SceneError> {
+) -> Result<((Tool, ToolFacets), ToolFrame), SceneError> {
     let dim = file.scene.dimension;
     let at = |msg: String| file.error_at("name", file.scene.walls.len() + k, msg);
     let segments = |s: Option<u32>, default: u32| s.unwrap_or(default).max(8);
@@ -241,14 +241,12 @@ fn build_tool(
     };
     let tool = Tool::new(
         spec.name.clone(),
-        surface,
         law,
         motion,
         planar(spec.position),
         base_rotation,
-        cell,
     );
-    Ok((tool, frame))
+    Ok(((tool, ToolFacets::new(surface, cell)), frame))
 }
 
 /// A scene turned into a simulation setup, with what the user should know about it.

@@ -49,7 +49,7 @@ fn a_3d_pick_breaks_bonds_along_its_path_and_is_resisted() {
         "only {:.0} % of the broken bonds lie along the cut",
         100.0 * share
     );
-    let (_, load) = sim.tools()[0];
+    let (_, _, load) = sim.tools()[0];
     // Work done on the rock is positive: the tool pushes the rock the way it moves.
     assert!(load.work > 0.0);
 }
@@ -68,7 +68,7 @@ fn a_rolling_disc_breaks_bonds_under_its_edge() {
         "only {:.0} % of the broken bonds lie under the disc",
         100.0 * share
     );
-    let (tool, load) = sim.tools()[0];
+    let (tool, _, load) = sim.tools()[0];
     assert!(load.work > 0.0);
     // The disc spun one way all along: ω = v/R about −z.
     assert!((tool.motion.axis - DVec3::new(0.0, 0.0, -1.0)).length() < 1e-12);

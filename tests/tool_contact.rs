@@ -14,7 +14,7 @@ use rockcut::tool_shapes::{Disc, Pick};
 use rockcut_systems::params::{ContactLaw, Damping, Dimension, Materials, SimClock};
 use rockcut_systems::particles::Particles;
 use rockcut_systems::tool_geometry::{SurfaceError, ToolSurface};
-use rockcut_systems::tools::{move_tools, tool_forces, Tool, ToolMotion};
+use rockcut_systems::tools::{move_tools, tool_forces, Tool, ToolFacets, ToolMotion};
 use rockcut_systems::{bonds::Bonds, AssemblySetup, Simulation};
 
 const KN: f64 = 1e8;
@@ -55,14 +55,9 @@ fn with_tool(x: DVec3, motion: ToolMotion, friction: f64) -> Simulation {
         kt: KT,
         friction,
     };
-    let tool = Tool::new(
-        "cube",
-        cube(),
-        law,
-        motion,
-        DVec3::ZERO,
-        DQuat::IDENTITY,
-        2.5 * R,
+    let tool = (
+        Tool::new("cube", law, motion, DVec3::ZERO, DQuat::IDENTITY),
+        ToolFacets::new(cube(), 2.5 * R),
     );
     Simulation::new(AssemblySetup {
         dimension: Dimension::D3,
@@ -82,7 +77,7 @@ fn force_at(x: DVec3) -> DVec3 {
     let mut sim = with_tool(x, ToolMotion::translation(DVec3::ZERO), 0.5);
     run_once(&mut sim, tool_forces);
     let f = sim.particles().force[0];
-    let load = sim.tools()[0].1;
+    let load = sim.tools()[0].2;
     assert_vec_close(load.force, -f, 1e-12, "the tool feels the opposite force");
     f
 }
@@ -213,7 +208,7 @@ const DISC_SCENE: &str = r#"Scene(
 #[test]
 fn the_rolling_disc_does_not_slip_at_its_contact_point() {
     let file = SceneFile::parse(Path::new("roll.ron"), DISC_SCENE.to_owned()).unwrap();
-    let mut tool = prepare(&file).unwrap().setup.tools.remove(0);
+    let (mut tool, _) = prepare(&file).unwrap().setup.tools.remove(0);
     for t in [0.0, 1e-3, 3.7e-3] {
         tool.set_time(t);
         let bottom = tool.position - DVec3::Y * 0.05;
@@ -309,7 +304,7 @@ fn bad_meshes_are_refused_with_a_reason() {
 fn the_cutterhead_pick_turns_and_swings_at_the_papers_speeds() {
     // Section 8: ω = 1.6204 1/s at 0.7 m (1.134 m/s) plus a 0.2 m/s swing.
     let file = SceneFile::load(Path::new("scenes/cutterhead_2d.ron")).unwrap();
-    let mut tool = prepare(&file).unwrap().setup.tools.remove(0);
+    let (mut tool, _) = prepare(&file).unwrap().setup.tools.remove(0);
     tool.set_time(0.0);
     let apex = tool.position;
     assert_vec_close(

@@ -10,7 +10,7 @@ use crate::params::{Damping, Dimension, Gravity, Materials, SimClock};
 use crate::particles::Particles;
 use crate::stages::physics_schedule;
 use crate::timestep::critical_time_step;
-use crate::tools::{Tool, ToolContacts, ToolLoad, ToolOrder};
+use crate::tools::{Tool, ToolContacts, ToolFacets, ToolLoad, ToolOrder};
 use crate::walls::{Wall, WallContacts, WallLoad, WallOrder};
 
 /// Everything needed to start a run; times and lengths in SI units.
@@ -21,7 +21,7 @@ pub struct AssemblySetup {
     pub particles: Particles,
     pub bonds: Bonds,
     pub walls: Vec<Wall>,
-    pub tools: Vec<Tool>,
+    pub tools: Vec<(Tool, ToolFacets)>,
     pub damping: Damping,
     pub gravity: DVec3,
     /// Verlet skin (m).
@@ -37,7 +37,7 @@ impl AssemblySetup {
             .walls
             .iter()
             .map(|w| w.law)
-            .chain(self.tools.iter().map(|t| t.law))
+            .chain(self.tools.iter().map(|(t, _)| t.law))
             .collect();
         critical_time_step(self.dimension, &self.particles, &self.materials, &wall_laws)
     }
@@ -102,9 +102,9 @@ impl Simulation {
         let order = setup
             .tools
             .into_iter()
-            .map(|tool| {
+            .map(|(tool, facets)| {
                 world
-                    .spawn((tool, ToolLoad::default(), ToolContacts::default()))
+                    .spawn((tool, facets, ToolLoad::default(), ToolContacts::default()))
                     .id()
             })
             .collect();
@@ -171,8 +171,8 @@ impl Simulation {
             .collect()
     }
 
-    /// Every tool with its last load, in creation order.
-    pub fn tools(&self) -> Vec<(&Tool, ToolLoad)> {
+    /// Every tool with its facets and last load, in creation order.
+    pub fn tools(&self) -> Vec<(&Tool, &ToolFacets, ToolLoad)> {
         self.world
             .resource::<ToolOrder>()
             .0
@@ -181,6 +181,7 @@ impl Simulation {
                 let t = self.world.entity(e);
                 (
                     t.get::<Tool>().expect("tool"),
+                    t.get::<ToolFacets>().expect("tool facets"),
                     *t.get::<ToolLoad>().expect("tool load"),
                 )
             })

@@ -41,14 +41,32 @@ impl ToolMotion {
     }
 }
 
-/// A rigid tool: its surface in body coordinates, placed in the world by a pose that its motion
-/// prescribes.
+/// The facets of a tool's surface in its body frame, with the grid that finds the facets near a
+/// point and the pseudo-normals that tell inside from outside. A component of its own, so that
+/// reshaping can change the surface without touching the tool's motion.
 #[derive(Component, Clone, Debug)]
-pub struct Tool {
-    pub name: String,
+pub struct ToolFacets {
     pub surface: ToolSurface,
     pub grid: FacetGrid,
     pub pseudo_normals: PseudoNormals,
+}
+
+impl ToolFacets {
+    /// `cell` sizes the facet grid (about the largest particle diameter).
+    pub fn new(surface: ToolSurface, cell: f64) -> Self {
+        Self {
+            grid: FacetGrid::build(&surface, cell),
+            pseudo_normals: PseudoNormals::of(&surface),
+            surface,
+        }
+    }
+}
+
+/// A rigid tool body: its contact law, its prescribed motion and its pose, which places its
+/// [`ToolFacets`] in the world.
+#[derive(Component, Clone, Debug)]
+pub struct Tool {
+    pub name: String,
     pub law: ContactLaw,
     pub motion: ToolMotion,
     /// World position of the body origin at t = 0 (m).
@@ -61,24 +79,16 @@ pub struct Tool {
 }
 
 impl Tool {
-    /// A tool at rest at its initial pose; `cell` sizes its facet grid (about the largest
-    /// particle diameter).
+    /// A tool at its initial pose.
     pub fn new(
         name: impl Into<String>,
-        surface: ToolSurface,
         law: ContactLaw,
         motion: ToolMotion,
         origin: DVec3,
         base_rotation: DQuat,
-        cell: f64,
     ) -> Self {
-        let grid = FacetGrid::build(&surface, cell);
-        let pseudo_normals = PseudoNormals::of(&surface);
         Self {
             name: name.into(),
-            surface,
-            grid,
-            pseudo_normals,
             law,
             motion,
             origin,
@@ -105,9 +115,9 @@ impl Tool {
         m.velocity + (m.axis * m.omega).cross(x - center)
     }
 
-    /// The world-frame box holding the tool now (min, max).
-    pub fn world_bounds(&self) -> (DVec3, DVec3) {
-        let (lo, hi) = self.grid.bounds();
+    /// The world-frame box holding the tool's facets now (min, max).
+    pub fn world_bounds(&self, facets: &ToolFacets) -> (DVec3, DVec3) {
+        let (lo, hi) = facets.grid.bounds();
         (0..8)
             .map(|k| {
                 let corner = DVec3::new(
@@ -159,8 +169,15 @@ pub struct ToolContacts {
 }
 
 impl ToolContacts {
-    fn refresh(&mut self, tool: &Tool, particles: &Particles, skin: f64, rebuilds: u64) {
-        let reach = tool.surface.reach();
+    fn refresh(
+        &mut self,
+        tool: &Tool,
+        facets: &ToolFacets,
+        particles: &Particles,
+        skin: f64,
+        rebuilds: u64,
+    ) {
+        let reach = facets.surface.reach();
         let fresh = self.built.is_some_and(|(position, rotation, count)| {
             let turned = (rotation.inverse() * tool.rotation).to_axis_angle().1.abs();
             let moved = position.distance(tool.position) + turned * reach;
@@ -175,7 +192,7 @@ impl ToolContacts {
             .copied()
             .zip(self.shear.iter().copied())
             .collect();
-        let (lo, hi) = tool.world_bounds();
+        let (lo, hi) = tool.world_bounds(facets);
         let r_max = particles.radius.iter().cloned().fold(0.0, f64::max);
         let (lo, hi) = (lo - (r_max + skin), hi + (r_max + skin));
         self.candidates = (0..particles.len() as u32)
@@ -185,7 +202,7 @@ impl ToolContacts {
                 let x = particles.position[i];
                 x.cmpge(lo).all()
                     && x.cmple(hi).all()
-                    && tool_contact_geometry(tool, x, particles.radius[i] + skin).is_some()
+                    && tool_contact_geometry(tool, facets, x, particles.radius[i] + skin).is_some()
             })
             .collect();
         self.shear = self
@@ -206,12 +223,17 @@ pub fn move_tools(clock: Res<SimClock>, mut tools: Query<&mut Tool>) {
 
 /// Where a particle of radius `r` at `x` touches `tool`: the unit normal from the tool surface
 /// towards the particle centre, the overlap (m) and the contact point on the tool surface.
-pub fn tool_contact_geometry(tool: &Tool, x: DVec3, r: f64) -> Option<(DVec3, f64, DVec3)> {
+pub fn tool_contact_geometry(
+    tool: &Tool,
+    facets: &ToolFacets,
+    x: DVec3,
+    r: f64,
+) -> Option<(DVec3, f64, DVec3)> {
     let q = tool.rotation.inverse() * (x - tool.position);
-    let hit = tool.grid.closest(&tool.surface, q, r)?;
-    let facet_normal = tool
+    let hit = facets.grid.closest(&facets.surface, q, r)?;
+    let facet_normal = facets
         .pseudo_normals
-        .at(&tool.surface, hit.facet, hit.feature);
+        .at(&facets.surface, hit.facet, hit.feature);
     let outward = q - hit.point;
     let inside = outward.dot(facet_normal) < 0.0;
     let overlap = if inside {
@@ -239,11 +261,17 @@ pub fn tool_forces(
     clock: Res<SimClock>,
     damping: Res<Damping>,
     mut assembly: Query<(&mut Particles, &NeighbourList)>,
-    mut tools: Query<(&Tool, &mut ToolLoad, &mut ToolContacts)>,
+    mut tools: Query<(&Tool, &ToolFacets, &mut ToolLoad, &mut ToolContacts)>,
 ) {
     for (mut particles, neighbours) in &mut assembly {
-        for (tool, mut load, mut history) in &mut tools {
-            history.refresh(tool, &particles, neighbours.skin, neighbours.rebuilds);
+        for (tool, facets, mut load, mut history) in &mut tools {
+            history.refresh(
+                tool,
+                facets,
+                &particles,
+                neighbours.skin,
+                neighbours.rebuilds,
+            );
             let p = &*particles;
             let ToolContacts {
                 candidates, shear, ..
@@ -256,7 +284,7 @@ pub fn tool_forces(
                     let i = i as usize;
                     let r = p.radius[i];
                     let Some((normal, overlap, point)) =
-                        tool_contact_geometry(tool, p.position[i], r)
+                        tool_contact_geometry(tool, facets, p.position[i], r)
                     else {
                         *shear = DVec3::ZERO;
                         return None;
