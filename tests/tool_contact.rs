@@ -321,4 +321,3 @@ fn the_cutterhead_pick_turns_and_swings_at_the_papers_speeds() {
     let angle = (tool.position - centre).angle_between(DVec3::new(0.0, -1.0, 0.0));
     assert_close(angle, 1.6204 * t, 1e-9, "head angle");
 }
-

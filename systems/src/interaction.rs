@@ -91,6 +91,24 @@ pub fn advance_shear(shear: DVec3, normal: DVec3, relative_velocity: DVec3, dt: 
     advanced - normal * advanced.dot(normal)
 }
 
+/// The tangential histories for a new list of candidate particles of a rigid body (both lists
+/// ascending): a particle that was a candidate keeps its history, a new one starts from zero.
+pub fn carry_shear(old: &[u32], old_shear: &[DVec3], new: &[u32]) -> Vec<DVec3> {
+    let mut k = 0;
+    new.iter()
+        .map(|&i| {
+            while k < old.len() && old[k] < i {
+                k += 1;
+            }
+            if k < old.len() && old[k] == i {
+                old_shear[k]
+            } else {
+                DVec3::ZERO
+            }
+        })
+        .collect()
+}
+
 /// Reduced mass of a pair (kg).
 #[inline]
 pub fn effective_mass(p: &Particles, i: usize, j: usize) -> f64 {

@@ -70,12 +70,7 @@ impl CellGrid {
     }
 
     fn coords(&self, x: DVec3) -> [usize; 3] {
-        let mut c = [0usize; 3];
-        for k in 0..3 {
-            let v = ((x[k] - self.origin[k]) / self.cell).floor();
-            c[k] = (v.max(0.0) as usize).min(self.dims[k] - 1);
-        }
-        c
+        cell_coords(x, self.origin, self.cell, self.dims)
     }
 
     fn cell_of(&self, x: DVec3) -> usize {
@@ -99,6 +94,17 @@ impl CellGrid {
             }
         }
     }
+}
+
+/// Integer coordinates of the cell of `x` in a grid of `dims` cells of edge `cell` from
+/// `origin`, clamped into the grid.
+pub fn cell_coords(x: DVec3, origin: DVec3, cell: f64, dims: [usize; 3]) -> [usize; 3] {
+    let mut c = [0usize; 3];
+    for k in 0..3 {
+        let v = ((x[k] - origin[k]) / cell).floor();
+        c[k] = (v.max(0.0) as usize).min(dims[k] - 1);
+    }
+    c
 }
 
 /// All pairs (i < j) with centre distance below r_i + r_j + `margin`, sorted by (i, j) and

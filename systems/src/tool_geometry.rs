@@ -378,12 +378,7 @@ impl FacetGrid {
     }
 
     fn coords(&self, x: DVec3) -> [usize; 3] {
-        let mut c = [0usize; 3];
-        for k in 0..3 {
-            let v = ((x[k] - self.origin[k]) / self.cell).floor();
-            c[k] = (v.max(0.0) as usize).min(self.dims[k] - 1);
-        }
-        c
+        crate::neighbours::cell_coords(x, self.origin, self.cell, self.dims)
     }
 
     /// The body-frame box the grid covers (min, max).

@@ -10,7 +10,7 @@ use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 
 use crate::contacts::frictional_contact;
-use crate::interaction::{PairForce, PairKinematics};
+use crate::interaction::{carry_shear, PairForce, PairKinematics};
 use crate::neighbours::NeighbourList;
 use crate::params::{ContactLaw, Damping, SimClock};
 use crate::particles::Particles;
@@ -186,16 +186,10 @@ impl ToolContacts {
         if fresh {
             return;
         }
-        let old: std::collections::HashMap<u32, DVec3> = self
-            .candidates
-            .iter()
-            .copied()
-            .zip(self.shear.iter().copied())
-            .collect();
         let (lo, hi) = tool.world_bounds(facets);
         let r_max = particles.radius.iter().cloned().fold(0.0, f64::max);
         let (lo, hi) = (lo - (r_max + skin), hi + (r_max + skin));
-        self.candidates = (0..particles.len() as u32)
+        let candidates: Vec<u32> = (0..particles.len() as u32)
             .into_par_iter()
             .filter(|&i| {
                 let i = i as usize;
@@ -205,11 +199,8 @@ impl ToolContacts {
                     && tool_contact_geometry(tool, facets, x, particles.radius[i] + skin).is_some()
             })
             .collect();
-        self.shear = self
-            .candidates
-            .iter()
-            .map(|i| old.get(i).copied().unwrap_or(DVec3::ZERO))
-            .collect();
+        self.shear = carry_shear(&self.candidates, &self.shear, &candidates);
+        self.candidates = candidates;
         self.built = Some((tool.position, tool.rotation, rebuilds));
     }
 }

@@ -6,7 +6,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::contacts::frictional_contact;
-use crate::interaction::{PairForce, PairKinematics};
+use crate::interaction::{carry_shear, PairForce, PairKinematics};
 use crate::neighbours::NeighbourList;
 use crate::params::{ContactLaw, Damping, SimClock};
 use crate::particles::Particles;
@@ -81,24 +81,15 @@ impl WallContacts {
         if fresh {
             return;
         }
-        let old: std::collections::HashMap<u32, DVec3> = self
-            .candidates
-            .iter()
-            .copied()
-            .zip(self.shear.iter().copied())
-            .collect();
-        self.candidates = (0..particles.len() as u32)
+        let candidates: Vec<u32> = (0..particles.len() as u32)
             .into_par_iter()
             .filter(|&i| {
                 let i = i as usize;
                 (particles.position[i] - wall.point).dot(wall.normal) < particles.radius[i] + skin
             })
             .collect();
-        self.shear = self
-            .candidates
-            .iter()
-            .map(|i| old.get(i).copied().unwrap_or(DVec3::ZERO))
-            .collect();
+        self.shear = carry_shear(&self.candidates, &self.shear, &candidates);
+        self.candidates = candidates;
         self.built = Some((wall.point, rebuilds));
     }
 }
