@@ -161,6 +161,19 @@ pub fn run_scene(
         }
         sim.step();
         progress.update(&sim);
+        let step = sim.clock().step;
+        if step.is_multiple_of(1000) || step == steps {
+            if let Some(i) = sim.particles().first_non_finite() {
+                progress.finish();
+                write_series(&sim, &opts.out)?;
+                return Err(AppError(format!(
+                    "the run went unstable: at step {step} particle {i} has a non-finite position or velocity; \
+                     use a smaller time step (dt: Auto(safety: 0.3)) or check the stiffnesses; \
+                     the force histories up to here are in {}",
+                    opts.out.display()
+                )));
+            }
+        }
         if last_flush.elapsed() > Duration::from_secs(10) {
             write_series(&sim, &opts.out)?;
             last_flush = Instant::now();

@@ -162,3 +162,11 @@ fn compression_never_breaks_a_bond() {
         "compressive force",
     );
 }
+
+#[test]
+fn a_non_finite_state_is_detected() {
+    let mut sim = pair(Dimension::D2, law(1e30, 1e30));
+    assert_eq!(sim.particles().first_non_finite(), None);
+    sim.particles_mut().velocity[1].y = f64::NAN;
+    assert_eq!(sim.particles().first_non_finite(), Some(1));
+}

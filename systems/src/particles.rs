@@ -73,6 +73,16 @@ impl Particles {
         self.position.is_empty()
     }
 
+    /// The first particle whose position or velocity is no longer finite: the sign that an
+    /// explicit run went unstable.
+    pub fn first_non_finite(&self) -> Option<usize> {
+        (0..self.len()).find(|&i| {
+            !(self.position[i].is_finite()
+                && self.velocity[i].is_finite()
+                && self.angular_velocity[i].is_finite())
+        })
+    }
+
     /// Total kinetic energy, translational and rotational (J; 2D: per m of thickness).
     pub fn kinetic_energy(&self) -> f64 {
         (0..self.len())
