@@ -339,12 +339,15 @@ pub enum MotionSpec {
     },
     /// A disc rolling without slip: its centre moves at `velocity` and it turns at |v|/R about
     /// its axle; `toward_rock` points from the centre to the contact; `radius` defaults to the
-    /// disc's.
+    /// disc's. With `free_inertia` (kg·m² about the axle; 2D per m of thickness) the disc rolls
+    /// freely instead: it starts at |v|/R and the contact torque about the axle drives its spin.
     Roll {
         velocity: DVec3,
         toward_rock: DVec3,
         #[serde(default)]
         radius: Option<Positive>,
+        #[serde(default)]
+        free_inertia: Option<Positive>,
     },
 }
 

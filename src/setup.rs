@@ -187,6 +187,7 @@ fn build_tool(
                     center: planar(center),
                     axis: axis.normalize(),
                     omega,
+                    free_spin_inertia: None,
                 },
                 ToolFrame {
                     labels: ["cutting", "normal", "side"],
@@ -200,6 +201,7 @@ fn build_tool(
             velocity,
             toward_rock,
             radius,
+            free_inertia,
         } => {
             let r = radius.map(|r| r.0).or(disc_radius).ok_or_else(|| {
                 at(format!(
@@ -221,9 +223,10 @@ fn build_tool(
             (
                 ToolMotion {
                     velocity: v,
-                    center: spec.position,
+                    center: planar(spec.position),
                     axis: spin.normalize(),
                     omega: spin.length(),
+                    free_spin_inertia: free_inertia.map(|i| i.0),
                 },
                 ToolFrame {
                     labels: ["normal", "rolling", "side"],

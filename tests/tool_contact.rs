@@ -183,6 +183,7 @@ fn a_rotating_tool_rubs_along_its_surface_velocity() {
         center: DVec3::ZERO,
         axis: DVec3::Y,
         omega,
+        free_spin_inertia: None,
     };
     let sim = with_tool(DVec3::new(a, H + R - overlap, 0.0), motion, mu);
     let last = *slide(sim, 600).last().unwrap();
@@ -320,4 +321,62 @@ fn the_cutterhead_pick_turns_and_swings_at_the_papers_speeds() {
     assert_close(tool.position.distance(centre), 0.7, 1e-12, "pick radius");
     let angle = (tool.position - centre).angle_between(DVec3::new(0.0, -1.0, 0.0));
     assert_close(angle, 1.6204 * t, 1e-9, "head angle");
+}
+
+/// A freely spinning tool turns under the friction torque: a heavy particle slides over the
+/// cube's top face at x = 0, so the friction μ·kn·δ acts at the lever arm H about the axis z
+/// and I dω/dt = −H μ kn δ.
+#[test]
+fn a_free_spinning_tool_is_turned_by_the_contact_torque() {
+    let (overlap, mu, v, inertia) = (2e-5, 0.3, 1.0, 1e-3);
+    let materials = Materials::new(vec![rockcut_systems::params::Material {
+        density: 1e12,
+        ..material(KN, KT, mu)
+    }]);
+    let dt = 1e-7;
+    // Start half a window before x = 0, so that the particle is centred over the axis while
+    // the spin-up is measured (steps 300 to 700).
+    let x = DVec3::new(-v * dt * 500.0, H + R - overlap, 0.0);
+    let mut particles = Particles::new(Dimension::D3, vec![x], vec![R], vec![0], &materials.list);
+    particles.velocity[0] = DVec3::new(v, 0.0, 0.0);
+    let law = ContactLaw {
+        kn: KN,
+        kt: KT,
+        friction: mu,
+    };
+    let motion = ToolMotion {
+        velocity: DVec3::ZERO,
+        center: DVec3::ZERO,
+        axis: DVec3::Z,
+        omega: 0.0,
+        free_spin_inertia: Some(inertia),
+    };
+    let tool = (
+        Tool::new("cube", law, motion, DVec3::ZERO, DQuat::IDENTITY),
+        ToolFacets::new(cube(), 2.5 * R),
+    );
+    let mut sim = Simulation::new(AssemblySetup {
+        dimension: Dimension::D3,
+        materials,
+        particles,
+        bonds: Bonds::default(),
+        walls: vec![],
+        tools: vec![tool],
+        damping: Damping::None,
+        gravity: DVec3::ZERO,
+        skin: 0.2 * R,
+        dt,
+    });
+    let mut spin = Vec::new();
+    for _ in 0..1000 {
+        sim.step();
+        spin.push(sim.tools()[0].0.spin);
+    }
+    let slope = (spin[700] - spin[300]) / (400.0 * dt);
+    assert_close(
+        slope,
+        -H * mu * KN * overlap / inertia,
+        1e-3,
+        "spin-up rate",
+    );
 }

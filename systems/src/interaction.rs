@@ -177,9 +177,18 @@ impl Incidence {
     /// Pair indices of particle `i` with the side it takes (0: i, 1: j).
     #[inline]
     pub fn of(&self, i: usize) -> impl Iterator<Item = (usize, u32)> + '_ {
-        self.entries[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+        self.entries[self.range(i)]
             .iter()
             .map(|&e| ((e >> 1) as usize, e & 1))
+    }
+
+    /// Where particle `i`'s entries lie (empty for a particle beyond an empty incidence, such as
+    /// that of `Bonds::default()`).
+    fn range(&self, i: usize) -> std::ops::Range<usize> {
+        match self.offsets.get(i..i + 2) {
+            Some(w) => w[0] as usize..w[1] as usize,
+            None => 0..0,
+        }
     }
 
     /// Adds every pair force to the force and torque of its two particles, in parallel over
@@ -197,7 +206,7 @@ impl Incidence {
             .enumerate()
             .with_min_len(512)
             .for_each(|(i, (f, t))| {
-                if self.offsets[i] == self.offsets[i + 1] {
+                if self.range(i).is_empty() {
                     return;
                 }
                 let mut moment = DVec3::ZERO;

@@ -60,7 +60,9 @@ pub fn physics_schedule() -> Schedule {
         )
             .chain()
             .in_set(Stage::Forces),
-        integration::integrate.in_set(Stage::Integration),
+        (integration::integrate, tools::spin_free_tools)
+            .chain()
+            .in_set(Stage::Integration),
     ));
     schedule
 }

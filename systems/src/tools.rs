@@ -16,10 +16,12 @@ use crate::params::{ContactLaw, Damping, SimClock};
 use crate::particles::Particles;
 use crate::tool_geometry::{FacetGrid, PseudoNormals, ToolSurface};
 
-/// Prescribed rigid motion: the tool turns at `omega` (rad/s, right-handed about `axis`) about
-/// an axis through `center`, while that centre translates at `velocity` (m/s). A pure
-/// translation has `omega` = 0; a cutterhead turns about its own axis; a disc rolling along a
-/// line turns about its axle at ω = v/R while the axle moves at v.
+/// Rigid motion: the tool turns at `omega` (rad/s, right-handed about `axis`) about an axis
+/// through `center`, while that centre translates at `velocity` (m/s). A pure translation has
+/// `omega` = 0; a cutterhead turns about its own axis; a disc rolling along a line turns about
+/// its axle at ω = v/R while the axle moves at v. With `free_spin_inertia` I (kg·m²) the spin is
+/// not prescribed but driven by the contact torque about the axis, I dω/dt = M·axis, starting
+/// from `omega` (a freely rolling disc).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ToolMotion {
     pub velocity: DVec3,
@@ -28,6 +30,7 @@ pub struct ToolMotion {
     /// Unit rotation axis.
     pub axis: DVec3,
     pub omega: f64,
+    pub free_spin_inertia: Option<f64>,
 }
 
 impl ToolMotion {
@@ -37,6 +40,7 @@ impl ToolMotion {
             center: DVec3::ZERO,
             axis: DVec3::Z,
             omega: 0.0,
+            free_spin_inertia: None,
         }
     }
 }
@@ -76,6 +80,9 @@ pub struct Tool {
     /// Current pose: body origin (m) and body-to-world rotation.
     pub position: DVec3,
     pub rotation: DQuat,
+    /// Current spin about the motion's axis (rad/s) and the angle turned so far (rad).
+    pub spin: f64,
+    pub angle: f64,
 }
 
 impl Tool {
@@ -90,18 +97,25 @@ impl Tool {
         Self {
             name: name.into(),
             law,
-            motion,
             origin,
             base_rotation,
             position: origin,
             rotation: base_rotation,
+            spin: motion.omega,
+            angle: 0.0,
+            motion,
         }
     }
 
-    /// Places the tool where its motion puts it at time `t`.
+    /// Places the tool where its motion puts it at time `t`: a prescribed spin has turned it by
+    /// ω·t, a free one by the angle integrated so far.
     pub fn set_time(&mut self, t: f64) {
-        let m = &self.motion;
-        let turn = DQuat::from_axis_angle(m.axis, m.omega * t);
+        let m = self.motion;
+        if m.free_spin_inertia.is_none() {
+            self.spin = m.omega;
+            self.angle = m.omega * t;
+        }
+        let turn = DQuat::from_axis_angle(m.axis, self.angle);
         let center = m.center + m.velocity * t;
         self.position = center + turn * (self.origin - m.center);
         self.rotation = turn * self.base_rotation;
@@ -112,7 +126,7 @@ impl Tool {
     pub fn velocity_at(&self, x: DVec3, time: f64) -> DVec3 {
         let m = &self.motion;
         let center = m.center + m.velocity * time;
-        m.velocity + (m.axis * m.omega).cross(x - center)
+        m.velocity + (m.axis * self.spin).cross(x - center)
     }
 
     /// The world-frame box holding the tool's facets now (min, max).
@@ -202,6 +216,21 @@ impl ToolContacts {
         self.shear = carry_shear(&self.candidates, &self.shear, &candidates);
         self.candidates = candidates;
         self.built = Some((tool.position, tool.rotation, rebuilds));
+    }
+}
+
+/// Integration stage: a freely spinning tool turns under the moment the particles exert about
+/// its axis (semi-implicit Euler, like the particles).
+pub fn spin_free_tools(clock: Res<SimClock>, mut tools: Query<(&mut Tool, &ToolLoad)>) {
+    for (mut tool, load) in &mut tools {
+        if let Some(inertia) = tool.motion.free_spin_inertia {
+            // The load's moment is about the body origin; a free spin turns about an axis
+            // through it (the rolling disc's axle).
+            let torque = load.moment.dot(tool.motion.axis);
+            tool.spin += torque / inertia * clock.dt;
+            let turned = tool.spin * clock.dt;
+            tool.angle += turned;
+        }
     }
 }
 
