@@ -36,7 +36,8 @@ fn weld(corners: Vec<[DVec3; 3]>) -> (Vec<DVec3>, Vec<[u32; 3]>) {
         .into_iter()
         .map(|t| {
             t.map(|v| {
-                let key = v.to_array().map(f64::to_bits);
+                // + 0.0 turns −0.0 into 0.0, so both weld.
+                let key = v.to_array().map(|c| (c + 0.0).to_bits());
                 *index.entry(key).or_insert_with(|| {
                     vertices.push(v);
                     (vertices.len() - 1) as u32

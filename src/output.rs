@@ -46,8 +46,6 @@ pub struct ToolSeries {
     pub frame: ToolFrame,
     /// Rows of t and the three frame components (N).
     pub frame_rows: Vec<[f64; 4]>,
-    /// Work done on the rock so far (J).
-    pub work: f64,
 }
 
 /// Force history of every wall and tool, sampled every `interval` steps (Output stage).
@@ -69,7 +67,6 @@ impl ForceHistory {
                     series: WallSeries::default(),
                     frame,
                     frame_rows: Vec::new(),
-                    work: 0.0,
                 })
                 .collect(),
         }
@@ -138,7 +135,6 @@ pub fn record_forces(
             .push([clock.time, f.x, f.y, f.z, m.x, m.y, m.z]);
         let [a, b, c] = t.frame.components(tool, f);
         t.frame_rows.push([clock.time, a, b, c]);
-        t.work = load.work;
     }
     let walls: Vec<_> = order.0.iter().filter_map(|&e| walls.get(e).ok()).collect();
     if history.walls.len() != walls.len() {
@@ -222,7 +218,8 @@ pub struct ToolForceSummary {
 }
 
 impl ToolForceSummary {
-    pub fn of(t: &ToolSeries, steady_from: f64) -> Self {
+    /// `work` is the tool's work at the end of the run (J).
+    pub fn of(t: &ToolSeries, work: f64, steady_from: f64) -> Self {
         let end = t.frame_rows.last().map_or(0.0, |r| r[0]);
         let components = (0..3)
             .map(|c| {
@@ -249,7 +246,7 @@ impl ToolForceSummary {
             name: t.series.name.clone(),
             samples: t.frame_rows.len(),
             components,
-            work_j: t.work,
+            work_j: work,
         }
     }
 }
@@ -266,7 +263,8 @@ fn mean_or_zero(v: &[f64]) -> f64 {
     }
 }
 
-/// Rock detached from the block: clusters of particles no longer bonded to it.
+/// Rock detached during the run: clusters of particles no longer bonded to the rock they started
+/// in (particles that started unbonded do not count).
 #[derive(Clone, Debug, Serialize)]
 pub struct FragmentSummary {
     /// Detached clusters (single loose particles included).
@@ -277,17 +275,31 @@ pub struct FragmentSummary {
     pub largest: Vec<usize>,
     /// Volume of the detached particles (m³; 2D per m of thickness).
     pub detached_solid_volume_m3: f64,
-    /// That volume as rock, divided by (1 − porosity of the packing) (m³).
+    /// That volume as rock: each particle's volume divided by (1 − porosity of its specimen) (m³).
     pub detached_rock_volume_m3: f64,
 }
 
 impl FragmentSummary {
-    pub fn of(dim: Dimension, particles: &Particles, bonds: &Bonds, porosity: f64) -> Self {
+    /// The fragments now, against the clusters at the start (`initial`). `porosity_of` gives the
+    /// porosity of the specimen a particle belongs to.
+    pub fn of(
+        dim: Dimension,
+        particles: &Particles,
+        bonds: &Bonds,
+        initial: &Clusters,
+        porosity_of: impl Fn(usize) -> f64,
+    ) -> Self {
         let clusters = Clusters::of(particles.len(), bonds);
-        let mut sizes: Vec<usize> = (0..clusters.sizes.len())
-            .filter(|&k| k as u32 != clusters.block)
-            .map(|k| clusters.sizes[k])
-            .collect();
+        let detached = clusters.detached_since(initial);
+        let mut per_label = std::collections::HashMap::<u32, usize>::new();
+        let (mut solid, mut rock) = (0.0, 0.0);
+        for i in (0..particles.len()).filter(|&i| detached[i]) {
+            *per_label.entry(clusters.label[i]).or_default() += 1;
+            let v = dim.particle_volume(particles.radius[i]);
+            solid += v;
+            rock += v / (1.0 - porosity_of(i));
+        }
+        let mut sizes: Vec<usize> = per_label.into_values().collect();
         sizes.sort_unstable_by(|a, b| b.cmp(a));
         let mut histogram = [0usize; 4];
         for &s in &sizes {
@@ -298,16 +310,12 @@ impl FragmentSummary {
                 _ => 3,
             }] += 1;
         }
-        let solid: f64 = (0..particles.len())
-            .filter(|&i| clusters.detached(i))
-            .map(|i| dim.particle_volume(particles.radius[i]))
-            .sum();
         Self {
             count: sizes.len(),
             size_histogram: histogram,
             largest: sizes.iter().take(10).copied().collect(),
             detached_solid_volume_m3: solid,
-            detached_rock_volume_m3: solid / (1.0 - porosity),
+            detached_rock_volume_m3: rock,
         }
     }
 }

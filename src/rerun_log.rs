@@ -27,6 +27,8 @@ pub struct RerunLogger {
     pub largest_tool_force: f64,
     /// Whether the tools' meshes have been logged (once, in their body frames).
     pub meshes_logged: bool,
+    /// The bonded clusters of the first frame, against which fragments are told apart.
+    initial_clusters: Option<Clusters>,
 }
 
 impl RerunLogger {
@@ -39,6 +41,7 @@ impl RerunLogger {
             first_failure: None,
             largest_tool_force: 0.0,
             meshes_logged: false,
+            initial_clusters: None,
         }
     }
 
@@ -50,11 +53,12 @@ impl RerunLogger {
     }
 }
 
-/// The block in slate blue; fragments in bright colours that differ from one label to the next.
-fn fragment_color(label: u32, block: u32) -> rerun::Color {
-    if label == block {
+/// The rock in slate blue; detached fragments (`Some(cluster label)`) in bright colours that
+/// differ from one label to the next.
+fn fragment_color(fragment: Option<u32>) -> rerun::Color {
+    let Some(label) = fragment else {
         return rerun::Color::from_rgb(90, 110, 160);
-    }
+    };
     let hue = (label as f64 * 0.618_033_988_75).fract();
     let (r, g, b) = hsv(hue);
     rerun::Color::from_rgb((r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8)
@@ -136,8 +140,12 @@ pub fn log_to_rerun(
             ColorBy::Damage => (0..p.len()).map(|i| colormap(bonds.damage(i))).collect(),
             ColorBy::Fragment => {
                 let clusters = Clusters::of(p.len(), bonds);
+                let initial = logger
+                    .initial_clusters
+                    .get_or_insert_with(|| clusters.clone());
+                let detached = clusters.detached_since(initial);
                 (0..p.len())
-                    .map(|i| fragment_color(clusters.label[i], clusters.block))
+                    .map(|i| fragment_color(detached[i].then_some(clusters.label[i])))
                     .collect()
             }
             ColorBy::Speed => {

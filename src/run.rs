@@ -9,6 +9,7 @@ use bevy_ecs::prelude::*;
 use bevy_ecs::system::RunSystemOnce;
 use serde::Serialize;
 
+use rockcut_systems::fragments::Clusters;
 use rockcut_systems::packing::PackingStats;
 use rockcut_systems::{Simulation, Stage};
 
@@ -100,12 +101,18 @@ pub fn run_scene(
 ) -> Result<RunSummary, AppError> {
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| io_error(&opts.out, "create the output folder", e))?;
+    // A summary left by an earlier run here must not pass for this run's if this one fails.
+    let summary_path = opts.out.join("summary.json");
+    if summary_path.exists() {
+        std::fs::remove_file(&summary_path).map_err(|e| io_error(&summary_path, "remove", e))?;
+    }
     let prepared = prepare(file)?;
     let scene = &file.scene;
     let steps = opts.steps.unwrap_or(prepared.steps);
     let (dt, critical_dt) = (prepared.setup.dt, prepared.critical_dt);
     let packings = prepared.packings.clone();
     let mut sim = Simulation::new(prepared.setup);
+    let initial_clusters = Clusters::of(sim.particles().len(), sim.bonds());
     sim.world.insert_resource(ForceHistory::new(
         scene.output.force_interval,
         prepared.tool_frames.clone(),
@@ -184,19 +191,38 @@ pub fn run_scene(
     write_series(&sim, &opts.out)?;
 
     let clock = sim.clock();
-    let porosity = packings.first().map_or(0.0, |p| {
-        if p.bulk_porosity.is_finite() {
-            p.bulk_porosity
-        } else {
-            p.porosity
-        }
-    });
-    let fragments = FragmentSummary::of(scene.dimension, sim.particles(), sim.bonds(), porosity);
+    // Particles are laid out specimen after specimen; each specimen's rock has its own porosity.
+    let specimen_ends: Vec<(usize, f64)> = packings
+        .iter()
+        .scan(0, |end, p| {
+            *end += p.particles;
+            let porosity = if p.bulk_porosity.is_finite() {
+                p.bulk_porosity
+            } else {
+                p.porosity
+            };
+            Some((*end, porosity))
+        })
+        .collect();
+    let porosity_of = |i: usize| {
+        specimen_ends
+            .iter()
+            .find(|(end, _)| i < *end)
+            .map_or(0.0, |&(_, p)| p)
+    };
+    let fragments = FragmentSummary::of(
+        scene.dimension,
+        sim.particles(),
+        sim.bonds(),
+        &initial_clusters,
+        porosity_of,
+    );
     let history = sim.world.resource::<ForceHistory>();
     let tools: Vec<ToolForceSummary> = history
         .tools
         .iter()
-        .map(|t| ToolForceSummary::of(t, scene.output.steady_from))
+        .zip(sim.tools())
+        .map(|(t, (_, _, load))| ToolForceSummary::of(t, load.work, scene.output.steady_from))
         .collect();
     let cutting_work_j: f64 = tools.iter().map(|t| t.work_j).sum();
     let specific_energy_j_per_m3 = (fragments.detached_rock_volume_m3 > 0.0 && !tools.is_empty())

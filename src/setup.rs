@@ -54,7 +54,8 @@ fn build_tool(
     cell: f64,
 ) -> Result<((Tool, ToolFacets), ToolFrame), SceneError> {
     let dim = file.scene.dimension;
-    let at = |msg: String| file.error_at("name", file.scene.walls.len() + k, msg);
+    // Occurrence 0 of `name` is the scene's own, then the walls', then the tools'.
+    let at = |msg: String| file.error_at("name", 1 + file.scene.walls.len() + k, msg);
     let segments = |s: Option<u32>, default: u32| s.unwrap_or(default).max(8);
     let (surface, disc_radius) = match &spec.shape {
         ToolShapeSpec::Pick {
@@ -218,6 +219,16 @@ fn build_tool(
             }
             // No slip at the contact c + R d: v + ω × (R d) = 0, so ω = v × d / R.
             let spin = v.cross(d.normalize()) / r;
+            let axle = base_rotation * DVec3::Z;
+            if matches!(spec.shape, ToolShapeSpec::Disc { .. })
+                && dim == Dimension::D3
+                && spin.normalize().dot(axle).abs() < 1.0 - 1e-9
+            {
+                return Err(at(format!(
+                    "tool \"{}\": the disc's axle {axle} is not perpendicular to both velocity and toward_rock, so it would not roll; turn the disc with rotation or change velocity",
+                    spec.name
+                )));
+            }
             let x = v.normalize();
             let y = -d.normalize();
             (

@@ -144,6 +144,9 @@ fn a_stopped_run_still_writes_complete_outputs() {
     let summary = run_scene(&file, &opts, &AtomicBool::new(true)).unwrap();
     assert!(!summary.completed);
     assert_eq!(summary.steps, 0);
+    // Nothing has been cut: no rock is detached, though a packing may hold unbonded particles.
+    assert_eq!(summary.fragments.count, 0);
+    assert_eq!(summary.fragments.detached_rock_volume_m3, 0.0);
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.path().join("summary.json")).unwrap())
             .unwrap();

@@ -380,3 +380,20 @@ fn a_free_spinning_tool_is_turned_by_the_contact_torque() {
         "spin-up rate",
     );
 }
+
+#[test]
+fn a_disc_whose_axle_cannot_roll_is_refused_at_its_name() {
+    let turned = DISC_SCENE.replace(
+        "position: (0.0, 0.06, 0.005),",
+        "position: (0.0, 0.06, 0.005), rotation: (axis: (1.0, 0.0, 0.0), angle_deg: 90.0),",
+    );
+    let file = SceneFile::parse(Path::new("roll.ron"), turned.clone()).unwrap();
+    let err = prepare(&file).err().expect("refused");
+    let line = turned
+        .lines()
+        .position(|l| l.contains("name: \"disc\""))
+        .unwrap()
+        + 1;
+    assert_eq!(err.line, line, "{err}");
+    assert!(err.to_string().contains("axle"), "{err}");
+}

@@ -1,9 +1,9 @@
-//! Fragments: clusters of particles held together by intact bonds. The largest cluster is the
-//! block; every other cluster has been detached from it.
+//! Fragments: clusters of particles held together by intact bonds, and which of them have been
+//! detached from the rock they started in.
 
 use crate::bonds::Bonds;
 
-/// Cluster label of every particle (labels are 0..count, the block's is `block`).
+/// Cluster label of every particle (labels are 0..count; `block` is the largest cluster).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Clusters {
     pub label: Vec<u32>,
@@ -54,8 +54,26 @@ impl Clusters {
         }
     }
 
-    /// Whether particle `i` has been detached from the block.
-    pub fn detached(&self, i: usize) -> bool {
-        self.label[i] != self.block
+    /// Which particles have left the rock they started in: for every cluster of `initial` (the
+    /// clusters at the start) with two or more particles, its members that are no longer in the
+    /// current cluster holding most of them. Particles that started unbonded are never detached.
+    pub fn detached_since(&self, initial: &Clusters) -> Vec<bool> {
+        let mut votes = std::collections::HashMap::<(u32, u32), usize>::new();
+        for i in 0..self.label.len() {
+            *votes.entry((initial.label[i], self.label[i])).or_default() += 1;
+        }
+        let mut keeper = std::collections::HashMap::<u32, (usize, u32)>::new();
+        for (&(start, now), &n) in &votes {
+            let best = keeper.entry(start).or_insert((0, u32::MAX));
+            if (n, std::cmp::Reverse(now)) > (best.0, std::cmp::Reverse(best.1)) {
+                *best = (n, now);
+            }
+        }
+        (0..self.label.len())
+            .map(|i| {
+                let start = initial.label[i];
+                initial.sizes[start as usize] >= 2 && keeper[&start].1 != self.label[i]
+            })
+            .collect()
     }
 }

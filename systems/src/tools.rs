@@ -171,9 +171,11 @@ pub struct ToolLoad {
 }
 
 /// The particles that may touch a tool before the next refresh and their tangential history.
-/// Candidates are the particles closer than r + skin to the tool's surface (found through the
+/// Candidates are the particles closer than r + 1.5·skin to the tool's surface (found through the
 /// tool's world bounding box and then its facet grid); the list is refreshed when the particles'
 /// Verlet list is rebuilt or any tool point has moved more than skin/2 since the last refresh.
+/// Between refreshes a particle moves at most a skin and the tool at most skin/2, so no contact
+/// is missed.
 #[derive(Component, Clone, Debug, Default)]
 pub struct ToolContacts {
     pub candidates: Vec<u32>,
@@ -202,7 +204,8 @@ impl ToolContacts {
         }
         let (lo, hi) = tool.world_bounds(facets);
         let r_max = particles.radius.iter().cloned().fold(0.0, f64::max);
-        let (lo, hi) = (lo - (r_max + skin), hi + (r_max + skin));
+        let margin = 1.5 * skin;
+        let (lo, hi) = (lo - (r_max + margin), hi + (r_max + margin));
         let candidates: Vec<u32> = (0..particles.len() as u32)
             .into_par_iter()
             .filter(|&i| {
@@ -210,7 +213,8 @@ impl ToolContacts {
                 let x = particles.position[i];
                 x.cmpge(lo).all()
                     && x.cmple(hi).all()
-                    && tool_contact_geometry(tool, facets, x, particles.radius[i] + skin).is_some()
+                    && tool_contact_geometry(tool, facets, x, particles.radius[i] + margin)
+                        .is_some()
             })
             .collect();
         self.shear = carry_shear(&self.candidates, &self.shear, &candidates);
@@ -243,6 +247,9 @@ pub fn move_tools(clock: Res<SimClock>, mut tools: Query<&mut Tool>) {
 
 /// Where a particle of radius `r` at `x` touches `tool`: the unit normal from the tool surface
 /// towards the particle centre, the overlap (m) and the contact point on the tool surface.
+/// Only facets within 2r of the centre are considered: a particle whose centre is deeper than
+/// 2r inside a tool (an overlap of over twice its radius, a tool far too soft for its speed) is
+/// not seen.
 pub fn tool_contact_geometry(
     tool: &Tool,
     facets: &ToolFacets,
@@ -250,7 +257,10 @@ pub fn tool_contact_geometry(
     r: f64,
 ) -> Option<(DVec3, f64, DVec3)> {
     let q = tool.rotation.inverse() * (x - tool.position);
-    let hit = facets.grid.closest(&facets.surface, q, r)?;
+    let hit = facets
+        .grid
+        .closest(&facets.surface, q, 2.0 * r)
+        .filter(|h| h.distance <= 2.0 * r)?;
     let facet_normal = facets
         .pseudo_normals
         .at(&facets.surface, hit.facet, hit.feature);

@@ -60,9 +60,11 @@ pub struct WallLoad {
 pub struct WallOrder(pub Vec<Entity>);
 
 /// The particles that may touch a wall before the next rebuild, and their tangential
-/// displacement history. Candidates are the particles closer to the plane than r + skin; the list
-/// is rebuilt when the particles' Verlet list is, or when the wall has moved more than skin/2
-/// since the last build, so no contact is missed between rebuilds.
+/// displacement history. Candidates are the particles closer to the plane than r + 1.5·skin; the
+/// list is rebuilt when the particles' Verlet list is, or when the wall has moved more than
+/// skin/2 since the last build. Between two builds a particle moves at most a skin (it stays
+/// within skin/2 of its Verlet reference on either side) and the wall at most skin/2, so no
+/// contact is missed.
 #[derive(Component, Clone, Debug, Default)]
 pub struct WallContacts {
     /// Candidate particle slots, ascending.
@@ -85,7 +87,8 @@ impl WallContacts {
             .into_par_iter()
             .filter(|&i| {
                 let i = i as usize;
-                (particles.position[i] - wall.point).dot(wall.normal) < particles.radius[i] + skin
+                (particles.position[i] - wall.point).dot(wall.normal)
+                    < particles.radius[i] + 1.5 * skin
             })
             .collect();
         self.shear = carry_shear(&self.candidates, &self.shear, &candidates);
