@@ -47,13 +47,20 @@ fn cube() -> ToolSurface {
     ToolSurface::mesh(v, tris).expect("cube is closed and outward")
 }
 
-fn with_tool(x: DVec3, motion: ToolMotion, friction: f64) -> Simulation {
-    let materials = Materials::new(vec![material(KN, KT, 0.5)]);
-    let particles = Particles::new(Dimension::D3, vec![x], vec![R], vec![0], &materials.list);
+/// One particle of radius R at `x` (of `mat`, moving at `v`) and the cube tool with `motion`.
+fn particle_and_cube(
+    mat: rockcut_systems::params::Material,
+    x: DVec3,
+    v: DVec3,
+    motion: ToolMotion,
+) -> Simulation {
+    let materials = Materials::new(vec![mat]);
+    let mut particles = Particles::new(Dimension::D3, vec![x], vec![R], vec![0], &materials.list);
+    particles.velocity[0] = v;
     let law = ContactLaw {
         kn: KN,
         kt: KT,
-        friction,
+        friction: mat.friction,
     };
     let tool = (
         Tool::new("cube", law, motion, DVec3::ZERO, DQuat::IDENTITY),
@@ -71,6 +78,10 @@ fn with_tool(x: DVec3, motion: ToolMotion, friction: f64) -> Simulation {
         skin: 0.2 * R,
         dt: 1e-7,
     })
+}
+
+fn with_tool(x: DVec3, motion: ToolMotion, friction: f64) -> Simulation {
+    particle_and_cube(material(KN, KT, friction), x, DVec3::ZERO, motion)
 }
 
 fn force_at(x: DVec3) -> DVec3 {
@@ -329,21 +340,14 @@ fn the_cutterhead_pick_turns_and_swings_at_the_papers_speeds() {
 #[test]
 fn a_free_spinning_tool_is_turned_by_the_contact_torque() {
     let (overlap, mu, v, inertia) = (2e-5, 0.3, 1.0, 1e-3);
-    let materials = Materials::new(vec![rockcut_systems::params::Material {
+    let heavy = rockcut_systems::params::Material {
         density: 1e12,
         ..material(KN, KT, mu)
-    }]);
+    };
     let dt = 1e-7;
     // Start half a window before x = 0, so that the particle is centred over the axis while
     // the spin-up is measured (steps 300 to 700).
     let x = DVec3::new(-v * dt * 500.0, H + R - overlap, 0.0);
-    let mut particles = Particles::new(Dimension::D3, vec![x], vec![R], vec![0], &materials.list);
-    particles.velocity[0] = DVec3::new(v, 0.0, 0.0);
-    let law = ContactLaw {
-        kn: KN,
-        kt: KT,
-        friction: mu,
-    };
     let motion = ToolMotion {
         velocity: DVec3::ZERO,
         center: DVec3::ZERO,
@@ -351,22 +355,7 @@ fn a_free_spinning_tool_is_turned_by_the_contact_torque() {
         omega: 0.0,
         free_spin_inertia: Some(inertia),
     };
-    let tool = (
-        Tool::new("cube", law, motion, DVec3::ZERO, DQuat::IDENTITY),
-        ToolFacets::new(cube(), 2.5 * R),
-    );
-    let mut sim = Simulation::new(AssemblySetup {
-        dimension: Dimension::D3,
-        materials,
-        particles,
-        bonds: Bonds::default(),
-        walls: vec![],
-        tools: vec![tool],
-        damping: Damping::None,
-        gravity: DVec3::ZERO,
-        skin: 0.2 * R,
-        dt,
-    });
+    let mut sim = particle_and_cube(heavy, x, DVec3::new(v, 0.0, 0.0), motion);
     let mut spin = Vec::new();
     for _ in 0..1000 {
         sim.step();
