@@ -45,6 +45,27 @@ impl RerunLogger {
         }
     }
 
+    /// Sets the recording's timelines to this step; false when no frame is due.
+    fn begin_frame(&self, clock: &SimClock) -> bool {
+        if !clock.step.is_multiple_of(self.interval) {
+            return false;
+        }
+        self.rec.set_time_sequence("step", clock.step as i64);
+        self.rec.set_duration_secs("sim_time", clock.time);
+        true
+    }
+
+    /// The three components of a body's force as scalar time series `forces/<name>/f{x,y,z}`.
+    fn log_force_components(&mut self, name: &str, force: DVec3) {
+        for (axis, value) in ["fx", "fy", "fz"].iter().zip(force.to_array()) {
+            let r = self.rec.log(
+                format!("forces/{name}/{axis}"),
+                &rerun::Scalars::single(value),
+            );
+            self.check(r);
+        }
+    }
+
     fn check(&mut self, result: rerun::RecordingStreamResult<()>) {
         if let Err(e) = result {
             self.failures += 1;
@@ -123,12 +144,10 @@ pub fn log_to_rerun(
     order: Res<WallOrder>,
     walls: Query<(&Wall, &WallLoad)>,
 ) {
-    if !clock.step.is_multiple_of(logger.interval) {
+    if !logger.begin_frame(&clock) {
         return;
     }
     let rec = logger.rec.clone();
-    rec.set_time_sequence("step", clock.step as i64);
-    rec.set_duration_secs("sim_time", clock.time);
     let mut lo = DVec3::splat(f64::MAX);
     let mut hi = DVec3::splat(f64::MIN);
     for (p, bonds) in &assembly {
@@ -226,13 +245,7 @@ pub fn log_to_rerun(
             }
         };
         logger.check(result);
-        for (axis, value) in ["fx", "fy", "fz"].iter().zip(load.force.to_array()) {
-            let r = rec.log(
-                format!("forces/{}/{axis}", wall.name),
-                &rerun::Scalars::single(value),
-            );
-            logger.check(r);
-        }
+        logger.log_force_components(&wall.name, load.force);
     }
 }
 
@@ -245,12 +258,10 @@ pub fn log_tools_to_rerun(
     tool_order: Res<ToolOrder>,
     tools: Query<(&Tool, &ToolFacets, &ToolLoad)>,
 ) {
-    if !clock.step.is_multiple_of(logger.interval) {
+    if !logger.begin_frame(&clock) {
         return;
     }
     let rec = logger.rec.clone();
-    rec.set_time_sequence("step", clock.step as i64);
-    rec.set_duration_secs("sim_time", clock.time);
     for (tool, facets, load) in tool_order.0.iter().filter_map(|&e| tools.get(e).ok()) {
         let path = format!("tools/{}", tool.name);
         logger.largest_tool_force = logger.largest_tool_force.max(load.force.length());
@@ -304,13 +315,7 @@ pub fn log_tools_to_rerun(
             }
         };
         logger.check(result);
-        for (axis, value) in ["fx", "fy", "fz"].iter().zip(load.force.to_array()) {
-            let r = rec.log(
-                format!("forces/{}/{axis}", tool.name),
-                &rerun::Scalars::single(value),
-            );
-            logger.check(r);
-        }
+        logger.log_force_components(&tool.name, load.force);
     }
     logger.meshes_logged = true;
 }
