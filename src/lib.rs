@@ -2,8 +2,12 @@
 //! the physics of the `rockcut-systems` crate.
 
 pub mod bench;
+pub mod calibrate;
+pub mod lab;
+pub mod material_file;
 pub mod mesh_io;
 pub mod output;
+pub mod plot;
 pub mod recording;
 pub mod rerun_log;
 pub mod run;

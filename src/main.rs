@@ -7,9 +7,21 @@ use std::sync::Arc;
 
 use clap::{Parser, Subcommand};
 
+use rockcut::calibrate;
+use rockcut::lab::{parse_radii, run_lab, LabOptions, LabOverrides, LabTest};
+use rockcut::material_file::MaterialFile;
 use rockcut::run::{run_scene, AppError, RerunMode, RunOptions};
 use rockcut::scene::SceneFile;
 use rockcut::setup::prepare;
+use rockcut_systems::params::Dimension;
+
+/// The shipped relationships table of a dimension.
+fn default_table(dim: Dimension) -> PathBuf {
+    PathBuf::from(match dim {
+        Dimension::D2 => "assets/relationships_2d.json",
+        Dimension::D3 => "assets/relationships_3d.json",
+    })
+}
 
 #[derive(Parser)]
 #[command(
@@ -45,6 +57,95 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// A virtual laboratory test of a rock material file: E, ν and σc (ucs) or σt (brazilian),
+    /// with summary.json, curve.csv and curve.png.
+    Lab {
+        #[arg(value_enum)]
+        test: LabKind,
+        material: PathBuf,
+        /// Output folder [default: runs/<material>_<test>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Axial strain rate (1/s), overriding lab.strain_rate.
+        #[arg(long)]
+        strain_rate: Option<f64>,
+        /// Specimen width (UCS) or diameter (Brazilian) in m, overriding the file's.
+        #[arg(long)]
+        size: Option<f64>,
+        /// Radius range r_min..r_max (m) of a random packing, overriding the file's.
+        #[arg(long)]
+        radii: Option<String>,
+        /// Packing seed, overriding the file's.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// off, save (recording.rrd in the output folder), or connect[=URL].
+        #[arg(long, default_value = "off")]
+        rerun: String,
+        #[arg(long)]
+        threads: Option<usize>,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Tabulate the dimensionless relationships (E, ν against kt/kn; σc, σt against Rt/Rn) for a
+    /// material file's packing, as JSON and PNG plots.
+    Sweep {
+        material: PathBuf,
+        /// Output JSON [default: assets/relationships_2d.json or _3d.json].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// kt/kn values of the elastic sweep [default: 0.05,0.1,0.2,0.35,0.5,0.75,1,1.5].
+        #[arg(long, value_delimiter = ',')]
+        kt_over_kn: Option<Vec<f64>>,
+        /// Rt/Rn values of the strength sweep [default: 0.25,0.5,1,2,4,8].
+        #[arg(long, value_delimiter = ',')]
+        rt_over_rn: Option<Vec<f64>>,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Find kn, kt, Rn, Rt that give target E, ν, σc, σt for a radius range, and write them as a
+    /// material file.
+    Calibrate {
+        /// 2 or 3.
+        #[arg(long)]
+        dim: u8,
+        /// Radius range r_min..r_max (m).
+        #[arg(long)]
+        radii: String,
+        /// Targets, e.g. E=18.69GPa,nu=0.23,sigma_c=127.8MPa,sigma_t=12.3MPa.
+        #[arg(long)]
+        target: String,
+        /// Material file whose density, friction, damping, bond gap and laboratory specimens
+        /// are kept [default: density 2650 kg/m³, friction 0.5, specimens 48 (2D) or 24 (3D)
+        /// mean radii wide].
+        #[arg(long)]
+        base: Option<PathBuf>,
+        /// Relationships table [default: assets/relationships_2d.json or _3d.json].
+        #[arg(long)]
+        table: Option<PathBuf>,
+        /// Material file to write [default: runs/calibrated_2d.ron or _3d.ron].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Name of the material in the file [default: the file's stem].
+        #[arg(long)]
+        name: Option<String>,
+        /// Fix Rt/Rn instead of choosing it from the σc/σt relationship.
+        #[arg(long)]
+        rt_over_rn: Option<f64>,
+        /// The strength to match when σc/σt is out of the packing's reach.
+        #[arg(long, value_enum, default_value = "tensile")]
+        priority: Priority,
+        /// Relative tolerance of every target.
+        #[arg(long, default_value_t = 0.03)]
+        tolerance: f64,
+        /// Verification runs at most.
+        #[arg(long, default_value_t = 8)]
+        iterations: usize,
+        /// Packing seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Write the standard pick and disc meshes (STL, OBJ) into a folder.
     Assets {
         #[arg(long, default_value = "assets")]
@@ -64,6 +165,18 @@ enum Command {
         #[arg(long, value_delimiter = ',', default_value = "1,2")]
         threads: Vec<usize>,
     },
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum LabKind {
+    Ucs,
+    Brazilian,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum Priority {
+    Tensile,
+    Compressive,
 }
 
 fn parse_rerun(arg: &str) -> Result<RerunMode, AppError> {
@@ -163,6 +276,177 @@ fn main() -> ExitCode {
                 summary.bonds_initial,
                 if summary.completed { "" } else { " (interrupted)" }
             );
+            Ok(())
+        })(),
+        Command::Lab {
+            test,
+            material,
+            out,
+            strain_rate,
+            size,
+            radii,
+            seed,
+            rerun,
+            threads,
+            quiet,
+        } => (|| {
+            let mode = parse_rerun(&rerun)?;
+            let mut file = MaterialFile::load(&material)?;
+            let test = match test {
+                LabKind::Ucs => LabTest::Ucs,
+                LabKind::Brazilian => LabTest::Brazilian,
+            };
+            let overrides = LabOverrides {
+                strain_rate,
+                size,
+                radii: radii.as_deref().map(parse_radii).transpose()?,
+                seed,
+            };
+            overrides.apply(&mut file.material, test)?;
+            let out = out.unwrap_or_else(|| {
+                PathBuf::from("runs").join(format!(
+                    "{}_{}",
+                    file.material.name,
+                    format!("{test:?}").to_lowercase()
+                ))
+            });
+            let stop = Arc::new(AtomicBool::new(false));
+            let flag = stop.clone();
+            let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+            let opts = LabOptions {
+                rerun: mode,
+                recording: Some(out.join("recording.rrd")),
+                progress: !quiet,
+                ..LabOptions::default()
+            };
+            std::fs::create_dir_all(&out)
+                .map_err(|e| AppError(format!("{}: cannot create: {e}", out.display())))?;
+            let result = thread_pool(threads)?.install(|| run_lab(&file, test, &opts, &stop))?;
+            result.write(&out)?;
+            println!("{}", result.report());
+            println!("outputs in {}", out.display());
+            Ok(())
+        })(),
+        Command::Sweep {
+            material,
+            out,
+            kt_over_kn,
+            rt_over_rn,
+            threads,
+        } => (|| {
+            let file = MaterialFile::load(&material)?;
+            let mut plan = calibrate::SweepPlan::default();
+            for (given, into) in [
+                (kt_over_kn, &mut plan.kt_over_kn),
+                (rt_over_rn, &mut plan.rt_over_rn),
+            ] {
+                if let Some(values) = given {
+                    let mut sorted = values.clone();
+                    sorted.sort_by(f64::total_cmp);
+                    if values.len() < 2
+                        || sorted != values
+                        || values.iter().any(|v| !(v.is_finite() && *v > 0.0))
+                    {
+                        return Err(AppError("--kt-over-kn and --rt-over-rn take at least two positive values in increasing order, e.g. 0.1,0.5,1".into()));
+                    }
+                    *into = values;
+                }
+            }
+            let dim = file.material.dimension;
+            let out = out.unwrap_or_else(|| default_table(dim));
+            let stop = AtomicBool::new(false);
+            let table = thread_pool(threads)?.install(|| {
+                calibrate::sweep(&file.material, &plan, &stop, |line| println!("{line}"))
+            })?;
+            calibrate::write_table(&table, &out)?;
+            println!("wrote {} and its plots", out.display());
+            Ok(())
+        })(),
+        Command::Calibrate {
+            dim,
+            radii,
+            target,
+            base,
+            table,
+            out,
+            name,
+            rt_over_rn,
+            priority,
+            tolerance,
+            iterations,
+            seed,
+            threads,
+        } => (|| {
+            let dim = match dim {
+                2 => Dimension::D2,
+                3 => Dimension::D3,
+                other => return Err(AppError(format!("--dim {other}: use 2 or 3"))),
+            };
+            let (r_min, r_max) = parse_radii(&radii)?;
+            let target = calibrate::parse_targets(&target)?;
+            let mut base = match &base {
+                Some(path) => {
+                    let file = MaterialFile::load(path)?;
+                    if file.material.dimension != dim {
+                        return Err(AppError(format!(
+                            "{}: the base material is {:?} but --dim is {}",
+                            path.display(),
+                            file.material.dimension,
+                            if dim == Dimension::D2 { 2 } else { 3 }
+                        )));
+                    }
+                    file.material
+                }
+                None => calibrate::default_base(dim, r_min, r_max, seed),
+            };
+            LabOverrides {
+                radii: Some((r_min, r_max)),
+                seed: Some(seed),
+                ..Default::default()
+            }
+            .apply(&mut base, LabTest::Ucs)?;
+            let table_path = table.unwrap_or_else(|| default_table(dim));
+            let table = calibrate::Relationships::load(&table_path)?;
+            let out = out.unwrap_or_else(|| {
+                PathBuf::from("runs").join(match dim {
+                    Dimension::D2 => "calibrated_2d.ron",
+                    Dimension::D3 => "calibrated_3d.ron",
+                })
+            });
+            base.name = name.unwrap_or_else(|| {
+                out.file_stem()
+                    .map_or("calibrated".into(), |s| s.to_string_lossy().into_owned())
+            });
+            if !(tolerance > 0.0 && tolerance < 1.0) || iterations == 0 {
+                return Err(AppError(
+                    "--tolerance must lie in (0, 1) and --iterations be at least 1".into(),
+                ));
+            }
+            let request = calibrate::CalibrationRequest {
+                target,
+                rt_over_rn,
+                priority: match priority {
+                    Priority::Tensile => calibrate::StrengthPriority::Tensile,
+                    Priority::Compressive => calibrate::StrengthPriority::Compressive,
+                },
+                tolerance,
+                max_iterations: iterations,
+            };
+            let stop = AtomicBool::new(false);
+            let (material, report) = thread_pool(threads)?.install(|| {
+                calibrate::calibrate(&base, &table, &request, &stop, |line| println!("{line}"))
+            })?;
+            let command: Vec<String> = std::env::args().skip(1).collect();
+            let command = format!("rockcut {}", command.join(" "));
+            calibrate::write_calibration(&material, &report, &out, &command)?;
+            println!("{}", calibrate::comparison(&report));
+            println!("wrote {}", out.display());
+            if !report.converged {
+                eprintln!(
+                    "warning: not every target is within {:.0} %; see the notes above",
+                    100.0 * tolerance
+                );
+            }
             Ok(())
         })(),
         Command::Assets { out } => (|| {

@@ -11,6 +11,13 @@ use rockcut_systems::particles::Particles;
 use rockcut_systems::tools::{Tool, ToolFacets, ToolLoad, ToolOrder};
 use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
 
+use std::path::Path;
+use std::time::Duration;
+
+use bevy_ecs::system::RunSystemOnce;
+use rockcut_systems::{Simulation, Stage};
+
+use crate::run::{AppError, RerunMode};
 use crate::scene::ColorBy;
 
 /// The recording stream and what to log.
@@ -318,4 +325,107 @@ pub fn log_tools_to_rerun(
         logger.log_force_components(&tool.name, load.force);
     }
     logger.meshes_logged = true;
+}
+
+/// Starts the stream `mode` asks for: a recording at `recording_path` or a connection to a
+/// running viewer (refused at once when nothing listens there).
+pub fn open_stream(
+    mode: &RerunMode,
+    recording_path: &Path,
+) -> Result<Option<rerun::RecordingStream>, AppError> {
+    Ok(match mode {
+        RerunMode::Off => None,
+        RerunMode::Save => Some(
+            rerun::RecordingStreamBuilder::new("rockcut")
+                .save(recording_path)
+                .map_err(|e| {
+                    AppError(format!(
+                        "{}: cannot start the recording: {e}",
+                        recording_path.display()
+                    ))
+                })?,
+        ),
+        RerunMode::Connect(url) => Some({
+            check_viewer_listening(url)?;
+            rerun::RecordingStreamBuilder::new("rockcut")
+                .connect_grpc_opts(url.clone())
+                .map_err(|e| AppError(format!("cannot connect to the Rerun viewer at {url}: {e}; start one with `rerun` or use --rerun save")))?
+        }),
+    })
+}
+
+/// Adds the logger systems to the Output stage and logs the initial state.
+pub fn attach_logger(
+    sim: &mut Simulation,
+    rec: rerun::RecordingStream,
+    interval: u64,
+    color_by: ColorBy,
+) -> Result<(), AppError> {
+    sim.world
+        .insert_resource(RerunLogger::new(rec, interval, color_by));
+    sim.schedule
+        .add_systems((log_to_rerun, log_tools_to_rerun).in_set(Stage::Output));
+    for result in [
+        sim.world.run_system_once(log_to_rerun),
+        sim.world.run_system_once(log_tools_to_rerun),
+    ] {
+        result.map_err(|e| AppError(format!("Rerun logger: {e}")))?;
+    }
+    Ok(())
+}
+
+/// Flushes the stream (bounded when streaming to a viewer) and reports what was lost. Call it
+/// after the outputs are on disk, so that an absent viewer loses nothing.
+pub fn close_stream(sim: &mut Simulation, rec: rerun::RecordingStream, mode: &RerunMode) {
+    let flushed = match mode {
+        RerunMode::Connect(_) => rec.flush_with_timeout(Duration::from_secs(10)),
+        _ => rec.flush_blocking(),
+    };
+    if let Err(e) = &flushed {
+        let hint = match mode {
+            RerunMode::Connect(url) => format!(
+                "; is a viewer listening at {url}? Start one with `rerun`, or use --rerun save"
+            ),
+            _ => String::new(),
+        };
+        eprintln!("warning: the Rerun stream was not fully delivered: {e}{hint}");
+    }
+    let logger = sim
+        .world
+        .remove_resource::<RerunLogger>()
+        .expect("logger resource");
+    if logger.failures > 0 {
+        eprintln!(
+            "warning: {} Rerun log calls failed; the first: {}",
+            logger.failures,
+            logger.first_failure.as_deref().unwrap_or("?")
+        );
+    }
+    if flushed.is_err() {
+        // Dropping a stream whose viewer never answered waits for it forever inside the
+        // Rerun SDK (0.36.3); the undeliverable stream is left to the end of the process.
+        std::mem::forget(logger.rec);
+        std::mem::forget(rec);
+    }
+}
+
+/// Fails fast, before a long run, when nothing listens at the viewer's address.
+fn check_viewer_listening(url: &str) -> Result<(), AppError> {
+    use std::net::{TcpStream, ToSocketAddrs};
+    let authority = url
+        .split("://")
+        .nth(1)
+        .and_then(|rest| rest.split('/').next())
+        .unwrap_or("");
+    let Ok(mut addrs) = authority.to_socket_addrs() else {
+        return Ok(()); // not a host:port we can probe; let the SDK judge it
+    };
+    let reachable = addrs.any(|a| TcpStream::connect_timeout(&a, Duration::from_secs(2)).is_ok());
+    if reachable {
+        Ok(())
+    } else {
+        Err(AppError(format!(
+            "no Rerun viewer is listening at {url}; start one with `rerun` (see README), or use --rerun save"
+        )))
+    }
 }

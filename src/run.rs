@@ -6,7 +6,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use bevy_ecs::prelude::*;
-use bevy_ecs::system::RunSystemOnce;
 use serde::Serialize;
 
 use rockcut_systems::fragments::Clusters;
@@ -16,7 +15,7 @@ use rockcut_systems::{Simulation, Stage};
 use crate::output::{
     record_forces, write_atomic, ForceHistory, FragmentSummary, ToolForceSummary, WallForceSummary,
 };
-use crate::rerun_log::{log_to_rerun, log_tools_to_rerun, RerunLogger};
+use crate::rerun_log::{attach_logger, close_stream, open_stream};
 use crate::scene::SceneFile;
 use crate::setup::prepare;
 
@@ -121,40 +120,14 @@ pub fn run_scene(
         .add_systems(record_forces.in_set(Stage::Output));
 
     let recording_path = opts.out.join("recording.rrd");
-    let rec = match &opts.rerun {
-        RerunMode::Off => None,
-        RerunMode::Save => Some(
-            rerun::RecordingStreamBuilder::new("rockcut")
-                .save(&recording_path)
-                .map_err(|e| {
-                    AppError(format!(
-                        "{}: cannot start the recording: {e}",
-                        recording_path.display()
-                    ))
-                })?,
-        ),
-        RerunMode::Connect(url) => Some({
-            check_viewer_listening(url)?;
-            rerun::RecordingStreamBuilder::new("rockcut")
-                .connect_grpc_opts(url.clone())
-                .map_err(|e| AppError(format!("cannot connect to the Rerun viewer at {url}: {e}; start one with `rerun` or use --rerun save")))?
-        }),
-    };
+    let rec = open_stream(&opts.rerun, &recording_path)?;
     if let Some(rec) = &rec {
-        sim.world.insert_resource(RerunLogger::new(
+        attach_logger(
+            &mut sim,
             rec.clone(),
             scene.output.rerun_interval,
             scene.output.color_by,
-        ));
-        sim.schedule
-            .add_systems((log_to_rerun, log_tools_to_rerun).in_set(Stage::Output));
-        // The initial state, before the first step.
-        for result in [
-            sim.world.run_system_once(log_to_rerun),
-            sim.world.run_system_once(log_tools_to_rerun),
-        ] {
-            result.map_err(|e| AppError(format!("Rerun logger: {e}")))?;
-        }
+        )?;
     }
 
     let mut progress = Progress::new(steps, opts.progress);
@@ -256,59 +229,9 @@ pub fn run_scene(
     write_atomic(&path, json.as_bytes()).map_err(|e| io_error(&path, "write", e))?;
     // The outputs are on disk before the stream is flushed, so an absent viewer loses nothing.
     if let Some(rec) = rec {
-        let flushed = match &opts.rerun {
-            RerunMode::Connect(_) => rec.flush_with_timeout(Duration::from_secs(10)),
-            _ => rec.flush_blocking(),
-        };
-        if let Err(e) = &flushed {
-            let hint = match &opts.rerun {
-                RerunMode::Connect(url) => format!(
-                    "; is a viewer listening at {url}? Start one with `rerun`, or use --rerun save"
-                ),
-                _ => String::new(),
-            };
-            eprintln!("warning: the Rerun stream was not fully delivered: {e}{hint}");
-        }
-        let logger = sim
-            .world
-            .remove_resource::<RerunLogger>()
-            .expect("logger resource");
-        if logger.failures > 0 {
-            eprintln!(
-                "warning: {} Rerun log calls failed; the first: {}",
-                logger.failures,
-                logger.first_failure.as_deref().unwrap_or("?")
-            );
-        }
-        if flushed.is_err() {
-            // Dropping a stream whose viewer never answered waits for it forever inside the
-            // Rerun SDK (0.36.3); the undeliverable stream is left to the end of the process.
-            std::mem::forget(logger.rec);
-            std::mem::forget(rec);
-        }
+        close_stream(&mut sim, rec, &opts.rerun);
     }
     Ok(summary)
-}
-
-/// Fails fast, before a long run, when nothing listens at the viewer's address.
-fn check_viewer_listening(url: &str) -> Result<(), AppError> {
-    use std::net::{TcpStream, ToSocketAddrs};
-    let authority = url
-        .split("://")
-        .nth(1)
-        .and_then(|rest| rest.split('/').next())
-        .unwrap_or("");
-    let Ok(mut addrs) = authority.to_socket_addrs() else {
-        return Ok(()); // not a host:port we can probe; let the SDK judge it
-    };
-    let reachable = addrs.any(|a| TcpStream::connect_timeout(&a, Duration::from_secs(2)).is_ok());
-    if reachable {
-        Ok(())
-    } else {
-        Err(AppError(format!(
-            "no Rerun viewer is listening at {url}; start one with `rerun` (see README), or use --rerun save"
-        )))
-    }
 }
 
 fn write_series(sim: &Simulation, out: &Path) -> Result<(), AppError> {
@@ -322,7 +245,7 @@ fn write_series(sim: &Simulation, out: &Path) -> Result<(), AppError> {
 
 /// A progress line with ETA and throughput, redrawn at most twice a second on a terminal and
 /// printed every 10 % otherwise.
-struct Progress {
+pub(crate) struct Progress {
     total: u64,
     enabled: bool,
     terminal: bool,
@@ -332,7 +255,7 @@ struct Progress {
 }
 
 impl Progress {
-    fn new(total: u64, enabled: bool) -> Self {
+    pub(crate) fn new(total: u64, enabled: bool) -> Self {
         Self {
             total,
             enabled,
@@ -343,7 +266,7 @@ impl Progress {
         }
     }
 
-    fn update(&mut self, sim: &Simulation) {
+    pub(crate) fn update(&mut self, sim: &Simulation) {
         if !self.enabled {
             return;
         }
@@ -383,7 +306,7 @@ impl Progress {
         }
     }
 
-    fn finish(&self) {
+    pub(crate) fn finish(&self) {
         if self.enabled && self.terminal {
             eprintln!();
         }

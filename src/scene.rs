@@ -65,7 +65,12 @@ impl TryFrom<f64> for Fraction {
 pub struct Scene {
     pub name: String,
     pub dimension: Dimension,
+    #[serde(default)]
     pub materials: BTreeMap<String, MaterialSpec>,
+    /// Materials read from rock material files (paths relative to the scene file's folder):
+    /// name → file. Their micro parameters join `materials` under that name.
+    #[serde(default)]
+    pub material_files: BTreeMap<String, String>,
     #[serde(default = "default_damping")]
     pub damping: DampingSpec,
     #[serde(default)]
@@ -111,7 +116,7 @@ pub enum DampingSpec {
     Viscous { ratio: Fraction },
 }
 
-fn default_damping() -> DampingSpec {
+pub fn default_damping() -> DampingSpec {
     DampingSpec::Local {
         coefficient: Fraction(0.7),
     }
@@ -142,7 +147,7 @@ pub struct SpecimenSpec {
     pub bond_gap: NonNegative,
 }
 
-fn default_bond_gap() -> NonNegative {
+pub fn default_bond_gap() -> NonNegative {
     NonNegative(0.05)
 }
 
@@ -475,33 +480,53 @@ impl SceneFile {
     }
 
     pub fn parse(path: &Path, text: String) -> Result<Self, SceneError> {
-        // Optional fields take plain values (`segments: 16`, not `Some(16)`).
-        let options = ron::Options::default()
-            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
-        let scene: Scene = options.from_str(&text).map_err(|e| SceneError {
-            file: path.to_owned(),
-            line: e.span.start.line,
-            column: e.span.start.col,
-            message: with_hint(&e.code.to_string()),
-        })?;
-        let file = Self {
+        let scene: Scene = parse_ron(path, &text)?;
+        let mut file = Self {
             path: path.to_owned(),
             text,
             scene,
         };
+        file.include_material_files()?;
         file.check_references()?;
         Ok(file)
     }
 
     /// An error at the `occurrence`-th (0-based) appearance of field `key` in the file.
     pub fn error_at(&self, key: &str, occurrence: usize, message: String) -> SceneError {
-        let (line, column) = locate_field(&self.text, key, occurrence).unwrap_or((0, 0));
-        SceneError {
-            file: self.path.clone(),
-            line,
-            column,
-            message,
+        error_at(&self.path, &self.text, key, occurrence, message)
+    }
+
+    /// Reads every `material_files` entry into `materials`, checking that it fits the scene.
+    fn include_material_files(&mut self) -> Result<(), SceneError> {
+        let dir = self.path.parent().unwrap_or(Path::new("."));
+        let entries: Vec<(String, String)> = self
+            .scene
+            .material_files
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        for (name, relative) in entries {
+            let at = |message: String| self.error_at(&format!("\"{name}\""), 0, message);
+            if self.scene.materials.contains_key(&name) {
+                return Err(at(format!(
+                    "material \"{name}\" is defined both in materials and in material_files; rename one"
+                )));
+            }
+            let path = dir.join(&relative);
+            let material = crate::material_file::MaterialFile::load(&path)
+                .map_err(|e| at(format!("material \"{name}\" from {relative}: {e}")))?;
+            if material.material.dimension != self.scene.dimension {
+                return Err(at(format!(
+                    "{} is a {:?} material but the scene is {:?}; use a material calibrated for {:?}",
+                    path.display(),
+                    material.material.dimension,
+                    self.scene.dimension,
+                    self.scene.dimension
+                )));
+            }
+            self.scene.materials.insert(name, material.material.micro);
         }
+        Ok(())
     }
 
     fn check_references(&self) -> Result<(), SceneError> {
@@ -634,6 +659,36 @@ impl SceneFile {
             ));
         }
         Ok(())
+    }
+}
+
+/// Parses RON text (optional fields take plain values: `segments: 16`, not `Some(16)`) into an
+/// error that names the file, line and column.
+pub fn parse_ron<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T, SceneError> {
+    let options =
+        ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+    options.from_str(text).map_err(|e| SceneError {
+        file: path.to_owned(),
+        line: e.span.start.line,
+        column: e.span.start.col,
+        message: with_hint(&e.code.to_string()),
+    })
+}
+
+/// An error at the `occurrence`-th (0-based) appearance of field `key` in `text`.
+pub fn error_at(
+    path: &Path,
+    text: &str,
+    key: &str,
+    occurrence: usize,
+    message: String,
+) -> SceneError {
+    let (line, column) = locate_field(text, key, occurrence).unwrap_or((0, 0));
+    SceneError {
+        file: path.to_owned(),
+        line,
+        column,
+        message,
     }
 }
 

@@ -177,3 +177,95 @@ fn a_missing_file_is_named() {
         "{err}"
     );
 }
+
+/// A scene in a temporary folder that takes its material from `material` (a file beside it).
+fn scene_with_material_file(material: &str) -> Result<SceneFile, SceneError> {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("rock.ron"), material).unwrap();
+    let scene = GOOD.replacen(
+        "materials: {",
+        "material_files: { \"filed\": \"rock.ron\" },\n    materials: {",
+        1,
+    );
+    assert_ne!(scene, GOOD, "the fixture has a materials map");
+    let path = dir.path().join("scene.ron");
+    std::fs::write(&path, &scene).unwrap();
+    SceneFile::load(&path)
+}
+
+const MATERIAL_2D: &str = "RockMaterial(name: \"rock\", dimension: D2,
+    micro: (density: 2650.0, kn: 1.6e10, kt: 3.2e9, rn: 2.9e4, rt: 2.9e4, friction: 0.5),
+    packing: Random(r_min: 1.0e-3, r_max: 1.5e-3, seed: 1))";
+
+#[test]
+fn a_material_file_joins_the_scene_materials() {
+    let file = scene_with_material_file(MATERIAL_2D).unwrap();
+    let m = &file.scene.materials["filed"];
+    assert_eq!((m.kn.0, m.rn.0), (1.6e10, 2.9e4));
+}
+
+#[test]
+fn material_file_errors_name_the_material_file_and_the_fix() {
+    let wrong_dimension = MATERIAL_2D.replace("D2", "D3");
+    let e = scene_with_material_file(&wrong_dimension)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("is a D3 material but the scene is D2"), "{e}");
+    assert!(e.contains("scene.ron:"), "{e}");
+
+    let typo = MATERIAL_2D.replace("friction", "fricton");
+    let e = scene_with_material_file(&typo).unwrap_err().to_string();
+    assert!(e.contains("rock.ron:2:"), "{e}");
+    assert!(e.contains("fricton"), "{e}");
+
+    let bad_lab = MATERIAL_2D.replace(
+        "seed: 1))",
+        "seed: 1), lab: (strain_rate: 0.1, stop_fraction: 1.5))",
+    );
+    let e = scene_with_material_file(&bad_lab).unwrap_err().to_string();
+    assert!(e.contains("stop_fraction = 1.5 must lie in (0, 1)"), "{e}");
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("scene.ron");
+    std::fs::write(
+        &path,
+        GOOD.replacen(
+            "materials: {",
+            "material_files: { \"x\": \"missing.ron\" },\n    materials: {",
+            1,
+        ),
+    )
+    .unwrap();
+    let e = SceneFile::load(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("missing.ron") && e.contains("cannot read the material file"),
+        "{e}"
+    );
+}
+
+#[test]
+fn calibration_targets_and_radius_ranges_are_checked() {
+    use rockcut::calibrate::parse_targets;
+    use rockcut::lab::parse_radii;
+    let t = parse_targets("E=18.69GPa,nu=0.23,sigma_c=127.8MPa,sigma_t=12.3MPa").unwrap();
+    assert_eq!(
+        (
+            t.young_modulus_pa,
+            t.poisson_ratio,
+            t.compressive_strength_pa,
+            t.tensile_strength_pa
+        ),
+        (18.69e9, 0.23, 127.8e6, 12.3e6)
+    );
+    for (bad, says) in [
+        ("E=18.69GPa,nu=0.23,sigma_c=127.8MPa", "sigma_t"),
+        ("E=18.69GPa,nu=0.6,sigma_c=1MPa,sigma_t=1MPa", "below 0.5"),
+        ("E=18.69GJ,nu=0.2,sigma_c=1MPa,sigma_t=1MPa", "unit \"GJ\""),
+        ("Young=1GPa", "unknown property"),
+    ] {
+        let e = parse_targets(bad).unwrap_err().to_string();
+        assert!(e.contains(says), "{bad}: {e}");
+    }
+    assert_eq!(parse_radii("1e-3..1.5e-3").unwrap(), (1e-3, 1.5e-3));
+    assert!(parse_radii("1.5e-3..1e-3").is_err() && parse_radii("1mm").is_err());
+}

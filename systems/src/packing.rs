@@ -171,7 +171,7 @@ pub fn default_solid_fraction(dim: Dimension) -> f64 {
 }
 
 /// Statistics of a packing.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PackingStats {
     pub particles: usize,
     /// 1 − (particle volume)/(region volume).

@@ -1,0 +1,864 @@
+//! Calibration of micro parameters (paper section 6, after Huang 1999): dimensionless
+//! relationships between micro parameters and macro properties, tabulated by sweeps of virtual
+//! laboratory tests, inverted for target properties and refined by verification runs.
+//!
+//! Dimensionless groups, with r̄ = (r_min + r_max)/2:
+//! - 2D (unit thickness; kn in Pa, Rn in N/m): E/kn and ν against kt/kn; σc·r̄/Rn and σt·r̄/Rn
+//!   against Rt/Rn.
+//! - 3D (kn in N/m, Rn in N): E·r̄/kn and ν against kt/kn; σc·r̄²/Rn and σt·r̄²/Rn against Rt/Rn.
+//!
+//! They hold for a packing of a given radius ratio r_max/r_min, packing algorithm, bond gap,
+//! friction and damping, whatever its size, so parameters scale to other element sizes as
+//! 2D: kn, kt unchanged, Rn, Rt ∝ r̄; 3D: kn, kt ∝ r̄, Rn, Rt ∝ r̄².
+
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+use serde::{Deserialize, Serialize};
+
+use rockcut_systems::packing::{PackingKind, PackingStats};
+use rockcut_systems::params::Dimension;
+
+use crate::lab::{run_lab, LabOptions, LabTest};
+use crate::material_file::{radius_range, MacroProperties, MaterialFile, RockMaterial};
+use crate::plot::{LinePlot, Series};
+use crate::run::AppError;
+use crate::scene::{NonNegative, Positive};
+
+/// Mean radius r̄ of a packing (m).
+pub fn mean_radius(packing: &PackingKind) -> f64 {
+    let (a, b) = radius_range(packing);
+    0.5 * (a + b)
+}
+
+/// E in the dimensionless form of `dim`: E/kn (2D) or E·r̄/kn (3D).
+pub fn modulus_group(dim: Dimension, young: f64, kn: f64, r: f64) -> f64 {
+    match dim {
+        Dimension::D2 => young / kn,
+        Dimension::D3 => young * r / kn,
+    }
+}
+
+/// A strength in the dimensionless form of `dim`: σ·r̄/Rn (2D) or σ·r̄²/Rn (3D).
+pub fn strength_group(dim: Dimension, strength: f64, rn: f64, r: f64) -> f64 {
+    match dim {
+        Dimension::D2 => strength * r / rn,
+        Dimension::D3 => strength * r * r / rn,
+    }
+}
+
+/// kn from E and the modulus group (inverse of [`modulus_group`]).
+fn kn_for(dim: Dimension, young: f64, group: f64, r: f64) -> f64 {
+    match dim {
+        Dimension::D2 => young / group,
+        Dimension::D3 => young * r / group,
+    }
+}
+
+/// Rn from a strength and its group (inverse of [`strength_group`]).
+fn rn_for(dim: Dimension, strength: f64, group: f64, r: f64) -> f64 {
+    match dim {
+        Dimension::D2 => strength * r / group,
+        Dimension::D3 => strength * r * r / group,
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ElasticRow {
+    pub kt_over_kn: f64,
+    /// E/kn (2D) or E·r̄/kn (3D).
+    pub modulus_group: f64,
+    pub poisson_ratio: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StrengthRow {
+    pub rt_over_rn: f64,
+    /// σc·r̄/Rn (2D) or σc·r̄²/Rn (3D).
+    pub compressive_group: f64,
+    /// σt·r̄/Rn (2D) or σt·r̄²/Rn (3D).
+    pub tensile_group: f64,
+}
+
+/// The dimensionless relationships of one packing, with what they were made with.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Relationships {
+    pub dimension: Dimension,
+    pub definitions: String,
+    pub r_min_m: f64,
+    pub r_max_m: f64,
+    pub seed: u64,
+    pub bond_gap: f64,
+    pub friction: f64,
+    pub damping: String,
+    pub strain_rate_per_s: f64,
+    pub ucs_specimen_m: [f64; 3],
+    pub brazilian_specimen_m: [f64; 3],
+    pub ucs_packing: PackingStats,
+    pub brazilian_packing: PackingStats,
+    pub elastic: Vec<ElasticRow>,
+    /// kt/kn of the strength sweep.
+    pub strength_kt_over_kn: f64,
+    pub strength: Vec<StrengthRow>,
+}
+
+/// Linear interpolation of y at x in rows sorted by x; clamped at the ends.
+fn interpolate(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    let n = xs.len();
+    if x <= xs[0] {
+        return ys[0];
+    }
+    if x >= xs[n - 1] {
+        return ys[n - 1];
+    }
+    let k = xs.windows(2).position(|w| x <= w[1]).unwrap_or(n - 2);
+    let t = (x - xs[k]) / (xs[k + 1] - xs[k]);
+    ys[k] + t * (ys[k + 1] - ys[k])
+}
+
+impl Relationships {
+    fn elastic_columns(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        (
+            self.elastic.iter().map(|r| r.kt_over_kn).collect(),
+            self.elastic.iter().map(|r| r.modulus_group).collect(),
+            self.elastic.iter().map(|r| r.poisson_ratio).collect(),
+        )
+    }
+
+    pub fn modulus_group_at(&self, kt_over_kn: f64) -> f64 {
+        let (x, e, _) = self.elastic_columns();
+        interpolate(&x, &e, kt_over_kn)
+    }
+
+    pub fn poisson_at(&self, kt_over_kn: f64) -> f64 {
+        let (x, _, nu) = self.elastic_columns();
+        interpolate(&x, &nu, kt_over_kn)
+    }
+
+    /// kt/kn that gives ν, on the branch where ν falls as kt/kn grows (from the largest ν on;
+    /// with almost no shear stiffness a loose packing is a mechanism and ν means little);
+    /// clamped to the table's range.
+    pub fn kt_over_kn_for(&self, poisson: f64) -> f64 {
+        let (x, _, nu) = self.elastic_columns();
+        let top = (0..nu.len())
+            .max_by(|&a, &b| nu[a].total_cmp(&nu[b]))
+            .unwrap_or(0);
+        // Reversed so that ν increases along the rows.
+        let (nu_r, x_r): (Vec<f64>, Vec<f64>) =
+            nu[top..].iter().rev().zip(x[top..].iter().rev()).unzip();
+        interpolate(&nu_r, &x_r, poisson)
+    }
+
+    /// The range of ν the falling branch of the table covers.
+    pub fn poisson_range(&self) -> (f64, f64) {
+        let nu: Vec<f64> = self.elastic.iter().map(|e| e.poisson_ratio).collect();
+        let top = nu.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        (nu[nu.len() - 1].min(top), top)
+    }
+
+    /// (σc group, σt group) at Rt/Rn, interpolated in log Rt/Rn.
+    pub fn strength_groups_at(&self, rt_over_rn: f64) -> (f64, f64) {
+        let x: Vec<f64> = self.strength.iter().map(|r| r.rt_over_rn.ln()).collect();
+        let c: Vec<f64> = self.strength.iter().map(|r| r.compressive_group).collect();
+        let t: Vec<f64> = self.strength.iter().map(|r| r.tensile_group).collect();
+        let l = rt_over_rn.ln();
+        (interpolate(&x, &c, l), interpolate(&x, &t, l))
+    }
+
+    /// Rt/Rn of the table row whose σc/σt is nearest `ratio`, refined between rows where the
+    /// ratio passes through it.
+    pub fn rt_over_rn_for_ratio(&self, ratio: f64) -> f64 {
+        let rows: Vec<(f64, f64)> = self
+            .strength
+            .iter()
+            .map(|r| (r.rt_over_rn, r.compressive_group / r.tensile_group))
+            .collect();
+        for w in rows.windows(2) {
+            let ((x0, q0), (x1, q1)) = (w[0], w[1]);
+            if (q0 - ratio) * (q1 - ratio) <= 0.0 && q0 != q1 {
+                let t = (ratio - q0) / (q1 - q0);
+                return (x0.ln() + t * (x1.ln() - x0.ln())).exp();
+            }
+        }
+        rows.iter()
+            .min_by(|a, b| (a.1 - ratio).abs().total_cmp(&(b.1 - ratio).abs()))
+            .map_or(1.0, |r| r.0)
+    }
+
+    /// Range of σc/σt over the table.
+    pub fn ratio_range(&self) -> (f64, f64) {
+        self.strength
+            .iter()
+            .map(|r| r.compressive_group / r.tensile_group)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
+                (a.min(q), b.max(q))
+            })
+    }
+
+    pub fn load(path: &Path) -> Result<Self, AppError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            AppError(format!(
+                "{}: cannot read the relationships table: {e}; make it with `rockcut sweep`",
+                path.display()
+            ))
+        })?;
+        let table: Self = serde_json::from_str(&text).map_err(|e| {
+            AppError(format!(
+                "{}: not a relationships table: {e}",
+                path.display()
+            ))
+        })?;
+        if table.elastic.len() < 2 || table.strength.len() < 2 {
+            return Err(AppError(format!(
+                "{}: the table needs at least two elastic and two strength rows",
+                path.display()
+            )));
+        }
+        Ok(table)
+    }
+
+    /// Plots of the two relationships.
+    pub fn plots(&self) -> [LinePlot; 2] {
+        let dim = match self.dimension {
+            Dimension::D2 => ("E/kn", "sigma r/Rn"),
+            Dimension::D3 => ("E r/kn", "sigma r2/Rn"),
+        };
+        [
+            LinePlot {
+                title: format!("elastic relationships ({:?})", self.dimension),
+                x_label: "kt/kn".into(),
+                y_label: format!("{} and nu", dim.0),
+                series: vec![
+                    Series {
+                        label: dim.0.into(),
+                        points: self
+                            .elastic
+                            .iter()
+                            .map(|r| (r.kt_over_kn, r.modulus_group))
+                            .collect(),
+                        color: [31, 119, 180],
+                    },
+                    Series {
+                        label: "nu".into(),
+                        points: self
+                            .elastic
+                            .iter()
+                            .map(|r| (r.kt_over_kn, r.poisson_ratio))
+                            .collect(),
+                        color: [214, 39, 40],
+                    },
+                ],
+            },
+            LinePlot {
+                title: format!(
+                    "strength relationships ({:?}, kt/kn = {})",
+                    self.dimension, self.strength_kt_over_kn
+                ),
+                x_label: "log10 Rt/Rn".into(),
+                y_label: dim.1.into(),
+                series: vec![
+                    Series {
+                        label: "compressive".into(),
+                        points: self
+                            .strength
+                            .iter()
+                            .map(|r| (r.rt_over_rn.log10(), r.compressive_group))
+                            .collect(),
+                        color: [31, 119, 180],
+                    },
+                    Series {
+                        label: "tensile".into(),
+                        points: self
+                            .strength
+                            .iter()
+                            .map(|r| (r.rt_over_rn.log10(), r.tensile_group))
+                            .collect(),
+                        color: [214, 39, 40],
+                    },
+                ],
+            },
+        ]
+    }
+}
+
+/// A material in memory, for runs that do not come from a file.
+fn in_memory(material: RockMaterial) -> MaterialFile {
+    MaterialFile {
+        path: format!("<{}>", material.name).into(),
+        text: String::new(),
+        material,
+    }
+}
+
+fn with_micro(base: &RockMaterial, kn: f64, kt: f64, rn: f64, rt: f64) -> RockMaterial {
+    let mut m = base.clone();
+    m.micro.kn = Positive(kn);
+    m.micro.kt = NonNegative(kt);
+    m.micro.rn = Positive(rn);
+    m.micro.rt = Positive(rt);
+    m
+}
+
+/// E, ν, σc and σt of a material: one UCS and one Brazilian test.
+pub fn measure(material: &RockMaterial, stop: &AtomicBool) -> Result<MacroProperties, AppError> {
+    let file = in_memory(material.clone());
+    let opts = LabOptions::default();
+    let ucs = run_lab(&file, LabTest::Ucs, &opts, stop)?;
+    let bt = run_lab(&file, LabTest::Brazilian, &opts, stop)?;
+    let missing = |what: &str| {
+        AppError(format!(
+            "the verification run of {} gave no {what}; the specimen may be too small or the rate too high",
+            material.name
+        ))
+    };
+    for r in [&ucs, &bt] {
+        if !r.failed {
+            eprintln!(
+                "warning: the {:?} specimen of {} kept its load up to {} platen strain; its peak is taken as the strength",
+                r.test, material.name, opts.max_platen_strain
+            );
+        }
+    }
+    Ok(MacroProperties {
+        young_modulus_pa: ucs.young_modulus_pa.ok_or_else(|| missing("E"))?,
+        poisson_ratio: ucs.poisson_ratio.ok_or_else(|| missing("ν"))?,
+        compressive_strength_pa: ucs.peak_stress_pa.ok_or_else(|| missing("σc"))?,
+        tensile_strength_pa: bt.tensile_strength_pa.ok_or_else(|| missing("σt"))?,
+    })
+}
+
+/// The sweep's settings.
+#[derive(Clone, Debug)]
+pub struct SweepPlan {
+    pub kt_over_kn: Vec<f64>,
+    pub rt_over_rn: Vec<f64>,
+    /// Platen strain of the elastic runs (their bonds do not break).
+    pub elastic_strain: f64,
+}
+
+impl Default for SweepPlan {
+    fn default() -> Self {
+        Self {
+            kt_over_kn: vec![0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5],
+            rt_over_rn: vec![0.25, 0.5, 1.0, 2.0, 4.0, 8.0],
+            elastic_strain: 1e-3,
+        }
+    }
+}
+
+/// Tabulates the relationships for `base`'s packing: E and ν for each kt/kn (bonds too strong to
+/// break), then σc and σt for each Rt/Rn at `base`'s kt/kn. `report` hears of every row.
+pub fn sweep(
+    base: &RockMaterial,
+    plan: &SweepPlan,
+    stop: &AtomicBool,
+    mut report: impl FnMut(&str),
+) -> Result<Relationships, AppError> {
+    let dim = base.dimension;
+    let r = mean_radius(&base.packing.0);
+    let (kn, rn) = (base.micro.kn.0, base.micro.rn.0);
+    let mut elastic = Vec::new();
+    let mut ucs_packing = None;
+    for &q in &plan.kt_over_kn {
+        let m = with_micro(base, kn, q * kn, 1e6 * rn, 1e6 * rn);
+        let opts = LabOptions {
+            max_platen_strain: plan.elastic_strain,
+            ..LabOptions::default()
+        };
+        let ucs = run_lab(&in_memory(m), LabTest::Ucs, &opts, stop)?;
+        ucs_packing.get_or_insert(ucs.packing);
+        let (Some(e), Some(nu)) = (ucs.young_modulus_pa, ucs.poisson_ratio) else {
+            return Err(AppError(format!(
+                "elastic sweep at kt/kn = {q}: too few points for E and ν"
+            )));
+        };
+        let row = ElasticRow {
+            kt_over_kn: q,
+            modulus_group: modulus_group(dim, e, kn, r),
+            poisson_ratio: nu,
+        };
+        report(&format!(
+            "kt/kn = {q:<5}  E = {:.4} GPa  group = {:.4}  nu = {:.4}",
+            e / 1e9,
+            row.modulus_group,
+            nu
+        ));
+        elastic.push(row);
+    }
+    let kt_over_kn = base.micro.kt.0 / kn;
+    let mut strength = Vec::new();
+    let mut brazilian_packing = None;
+    for &q in &plan.rt_over_rn {
+        let m = with_micro(base, kn, base.micro.kt.0, rn, q * rn);
+        let file = in_memory(m);
+        let opts = LabOptions::default();
+        let ucs = run_lab(&file, LabTest::Ucs, &opts, stop)?;
+        let bt = run_lab(&file, LabTest::Brazilian, &opts, stop)?;
+        brazilian_packing.get_or_insert(bt.packing);
+        let (c, t) = (
+            ucs.peak_stress_pa.unwrap_or(f64::NAN),
+            bt.tensile_strength_pa.unwrap_or(f64::NAN),
+        );
+        let row = StrengthRow {
+            rt_over_rn: q,
+            compressive_group: strength_group(dim, c, rn, r),
+            tensile_group: strength_group(dim, t, rn, r),
+        };
+        report(&format!(
+            "Rt/Rn = {q:<5}  sigma_c = {:.4} MPa  sigma_t = {:.4} MPa  ratio {:.3}{}",
+            c / 1e6,
+            t / 1e6,
+            c / t,
+            if ucs.failed && bt.failed {
+                ""
+            } else {
+                "  (a specimen did not fail)"
+            }
+        ));
+        strength.push(row);
+    }
+    let (r_min, r_max) = radius_range(&base.packing.0);
+    let seed = match base.packing.0 {
+        PackingKind::Random { seed, .. } => seed,
+        PackingKind::Regular { .. } => 0,
+    };
+    let l = &base.lab;
+    Ok(Relationships {
+        dimension: dim,
+        definitions: match dim {
+            Dimension::D2 => "2D, unit thickness: modulus_group = E/kn (kn in Pa), strength groups = sigma*rbar/Rn (Rn in N/m), rbar = (r_min + r_max)/2",
+            Dimension::D3 => "3D: modulus_group = E*rbar/kn (kn in N/m), strength groups = sigma*rbar^2/Rn (Rn in N), rbar = (r_min + r_max)/2",
+        }
+        .into(),
+        r_min_m: r_min,
+        r_max_m: r_max,
+        seed,
+        bond_gap: base.bond_gap.0,
+        friction: base.micro.friction.0,
+        damping: format!("{:?}", base.damping.to_damping()),
+        strain_rate_per_s: l.strain_rate,
+        ucs_specimen_m: match dim {
+            Dimension::D2 => [l.ucs_width, l.ucs_height(), 1.0],
+            Dimension::D3 => [l.ucs_width, l.ucs_height(), l.ucs_width],
+        },
+        brazilian_specimen_m: match dim {
+            Dimension::D2 => [l.brazilian_diameter, l.brazilian_diameter, 1.0],
+            Dimension::D3 => [l.brazilian_diameter, l.brazilian_diameter, l.brazilian_thickness()],
+        },
+        ucs_packing: ucs_packing.expect("at least one elastic row"),
+        brazilian_packing: brazilian_packing.expect("at least one strength row"),
+        elastic,
+        strength_kt_over_kn: kt_over_kn,
+        strength,
+    })
+}
+
+/// Which strength to match when σc/σt lies outside what the packing can give.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum StrengthPriority {
+    Tensile,
+    Compressive,
+}
+
+/// What `rockcut calibrate` is asked for.
+#[derive(Clone, Debug)]
+pub struct CalibrationRequest {
+    pub target: MacroProperties,
+    /// Rt/Rn: `None` picks it from the table's σc/σt relationship.
+    pub rt_over_rn: Option<f64>,
+    pub priority: StrengthPriority,
+    /// Relative tolerance of every target.
+    pub tolerance: f64,
+    pub max_iterations: usize,
+}
+
+/// One verification run of the calibration.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Iteration {
+    pub kn: f64,
+    pub kt: f64,
+    pub rn: f64,
+    pub rt: f64,
+    pub achieved: MacroProperties,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Calibration {
+    pub material: RockMaterialSummary,
+    pub target: MacroProperties,
+    pub achieved: MacroProperties,
+    /// Relative errors (achieved/target − 1) of E, ν, σc, σt.
+    pub errors: [f64; 4],
+    pub converged: bool,
+    /// Why a target cannot be met, when the packing cannot give σc/σt.
+    pub notes: Vec<String>,
+    pub iterations: Vec<Iteration>,
+}
+
+/// The micro parameters found.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct RockMaterialSummary {
+    pub kn: f64,
+    pub kt: f64,
+    pub rn: f64,
+    pub rt: f64,
+}
+
+fn relative_errors(a: &MacroProperties, t: &MacroProperties) -> [f64; 4] {
+    [
+        a.young_modulus_pa / t.young_modulus_pa - 1.0,
+        a.poisson_ratio / t.poisson_ratio - 1.0,
+        a.compressive_strength_pa / t.compressive_strength_pa - 1.0,
+        a.tensile_strength_pa / t.tensile_strength_pa - 1.0,
+    ]
+}
+
+/// Finds kn, kt, Rn, Rt for `base`'s packing that give the target properties: first from the
+/// relationships, then corrected after each verification run (E ∝ kn at fixed kt/kn; ν through
+/// the table's slope dν/d(kt/kn); the strengths ∝ Rn at fixed Rt/Rn). Returns the calibrated
+/// material (with `measured` filled in) and the record of the runs.
+pub fn calibrate(
+    base: &RockMaterial,
+    table: &Relationships,
+    request: &CalibrationRequest,
+    stop: &AtomicBool,
+    mut report: impl FnMut(&str),
+) -> Result<(RockMaterial, Calibration), AppError> {
+    let dim = base.dimension;
+    if table.dimension != dim {
+        return Err(AppError(format!(
+            "the relationships table is {:?} but the material is {:?}; use the table of the same dimension",
+            table.dimension, dim
+        )));
+    }
+    let t = request.target;
+    let r = mean_radius(&base.packing.0);
+    let mut notes = Vec::new();
+    let (nu_lo, nu_hi) = table.poisson_range();
+    if !(nu_lo..=nu_hi).contains(&t.poisson_ratio) {
+        notes.push(format!(
+            "nu = {} lies outside {:.3}..{:.3}, what kt/kn = {}..{} give for this packing; kt/kn is taken at the nearer end",
+            t.poisson_ratio,
+            nu_lo,
+            nu_hi,
+            table.elastic[0].kt_over_kn,
+            table.elastic[table.elastic.len() - 1].kt_over_kn
+        ));
+    }
+    let mut kt_over_kn = table.kt_over_kn_for(t.poisson_ratio);
+    let mut kn = kn_for(
+        dim,
+        t.young_modulus_pa,
+        table.modulus_group_at(kt_over_kn),
+        r,
+    );
+    let ratio = t.compressive_strength_pa / t.tensile_strength_pa;
+    let (q_lo, q_hi) = table.ratio_range();
+    let reachable = (q_lo * 0.97..=q_hi * 1.03).contains(&ratio);
+    if !reachable && request.rt_over_rn.is_none() {
+        notes.push(format!(
+            "sigma_c/sigma_t = {ratio:.2} lies outside {q_lo:.2}..{q_hi:.2}, what Rt/Rn = {}..{} give for this packing: both strengths cannot be met with this bond model; {} strength is matched",
+            table.strength[0].rt_over_rn,
+            table.strength[table.strength.len() - 1].rt_over_rn,
+            match request.priority {
+                StrengthPriority::Tensile => "the tensile",
+                StrengthPriority::Compressive => "the compressive",
+            }
+        ));
+    }
+    let mut rt_over_rn = request
+        .rt_over_rn
+        .unwrap_or_else(|| table.rt_over_rn_for_ratio(ratio));
+    let (c_group, t_group) = table.strength_groups_at(rt_over_rn);
+    // Both strengths are matched when Rt/Rn is free and the table can give their ratio.
+    let both = reachable && request.rt_over_rn.is_none();
+    let match_tensile = both || request.priority == StrengthPriority::Tensile;
+    let mut rn = if match_tensile {
+        rn_for(dim, t.tensile_strength_pa, t_group, r)
+    } else {
+        rn_for(dim, t.compressive_strength_pa, c_group, r)
+    };
+    for note in &notes {
+        report(&format!("note: {note}"));
+    }
+    let mut iterations: Vec<Iteration> = Vec::new();
+    let mut converged = false;
+    for k in 0..request.max_iterations {
+        let m = with_micro(base, kn, kt_over_kn * kn, rn, rt_over_rn * rn);
+        let achieved = measure(&m, stop)?;
+        let errors = relative_errors(&achieved, &t);
+        report(&format!(
+            "run {}: kn = {:.5e}  kt/kn = {:.4}  Rn = {:.5e}  Rt/Rn = {:.3}  ->  E {:+.1} %  nu {:+.1} %  sigma_c {:+.1} %  sigma_t {:+.1} %",
+            k + 1,
+            kn,
+            kt_over_kn,
+            rn,
+            rt_over_rn,
+            100.0 * errors[0],
+            100.0 * errors[1],
+            100.0 * errors[2],
+            100.0 * errors[3]
+        ));
+        iterations.push(Iteration {
+            kn,
+            kt: kt_over_kn * kn,
+            rn,
+            rt: rt_over_rn * rn,
+            achieved,
+        });
+        let matched = |e: f64| e.abs() <= request.tolerance;
+        let strengths_ok = match (both, match_tensile) {
+            (true, _) => matched(errors[2]) && matched(errors[3]),
+            (false, true) => matched(errors[3]),
+            (false, false) => matched(errors[2]),
+        };
+        let nu_ok = matched(errors[1]) || !(nu_lo..=nu_hi).contains(&t.poisson_ratio);
+        if matched(errors[0]) && nu_ok && strengths_ok {
+            converged = true;
+            break;
+        }
+        // ν depends on kt/kn alone: step along the table's local slope.
+        let h = 0.02;
+        let dnu = (table.poisson_at(kt_over_kn + h) - table.poisson_at((kt_over_kn - h).max(0.0)))
+            / (kt_over_kn + h - (kt_over_kn - h).max(0.0));
+        let old_group = table.modulus_group_at(kt_over_kn);
+        if dnu < 0.0 {
+            let (lo, hi) = (
+                table.elastic[0].kt_over_kn,
+                table.elastic[table.elastic.len() - 1].kt_over_kn,
+            );
+            kt_over_kn =
+                (kt_over_kn + (t.poisson_ratio - achieved.poisson_ratio) / dnu).clamp(lo, hi);
+        }
+        // E ∝ kn at fixed kt/kn; the table says how E moves with the new kt/kn.
+        kn *= t.young_modulus_pa / achieved.young_modulus_pa * old_group
+            / table.modulus_group_at(kt_over_kn);
+        // Both strengths ∝ Rn at fixed Rt/Rn (the bond law is homogeneous in force); σc/σt
+        // moves with Rt/Rn only, along the table's slope where it has one.
+        let (tensile, compressive) = (
+            t.tensile_strength_pa / achieved.tensile_strength_pa,
+            t.compressive_strength_pa / achieved.compressive_strength_pa,
+        );
+        rn *= match (both, match_tensile) {
+            (true, _) => (tensile * compressive).sqrt(),
+            (false, true) => tensile,
+            (false, false) => compressive,
+        };
+        if both {
+            let ratio_of = |q: f64| {
+                let (c, t) = table.strength_groups_at(q);
+                c / t
+            };
+            let slope = (ratio_of(rt_over_rn * 1.1).ln() - ratio_of(rt_over_rn / 1.1).ln())
+                / (2.0 * 1.1f64.ln());
+            if slope.abs() > 0.05 {
+                let step = (compressive / tensile).ln() / slope;
+                rt_over_rn *= step.clamp(-1.0, 1.0).exp();
+            }
+        }
+    }
+    let best = *iterations
+        .iter()
+        .min_by(|a, b| {
+            let score = |i: &Iteration| {
+                relative_errors(&i.achieved, &t)
+                    .iter()
+                    .fold(0.0f64, |m, e| m.max(e.abs()))
+            };
+            score(a).total_cmp(&score(b))
+        })
+        .expect("at least one iteration");
+    let last = *iterations.last().expect("at least one iteration");
+    let chosen = if converged { last } else { best };
+    let mut material = with_micro(base, chosen.kn, chosen.kt, chosen.rn, chosen.rt);
+    material.measured = Some(chosen.achieved);
+    let calibration = Calibration {
+        material: RockMaterialSummary {
+            kn: chosen.kn,
+            kt: chosen.kt,
+            rn: chosen.rn,
+            rt: chosen.rt,
+        },
+        target: t,
+        achieved: chosen.achieved,
+        errors: relative_errors(&chosen.achieved, &t),
+        converged,
+        notes,
+        iterations,
+    };
+    Ok((material, calibration))
+}
+
+/// Parses targets such as `E=18.69GPa,nu=0.23,sigma_c=127.8MPa,sigma_t=12.3MPa` (units Pa, kPa,
+/// MPa, GPa; a bare number is Pa).
+pub fn parse_targets(text: &str) -> Result<MacroProperties, AppError> {
+    let example = "E=18.69GPa,nu=0.23,sigma_c=127.8MPa,sigma_t=12.3MPa";
+    let (mut e, mut nu, mut c, mut t) = (None, None, None, None);
+    for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (key, value) = item.split_once('=').ok_or_else(|| {
+            AppError(format!(
+                "--target: \"{item}\" is not key=value; write e.g. {example}"
+            ))
+        })?;
+        let value = value.trim();
+        let split = value
+            .find(|ch: char| ch.is_ascii_alphabetic() && ch != 'e' && ch != 'E')
+            .unwrap_or(value.len());
+        let (number, unit) = value.split_at(split);
+        let scale = match unit.trim() {
+            "" | "Pa" => 1.0,
+            "kPa" => 1e3,
+            "MPa" => 1e6,
+            "GPa" => 1e9,
+            other => {
+                return Err(AppError(format!(
+                    "--target: unit \"{other}\" of {key}: use Pa, kPa, MPa or GPa"
+                )))
+            }
+        };
+        let v: f64 = number.trim().parse().map_err(|_| {
+            AppError(format!(
+                "--target: \"{value}\" of {key} is not a number; write e.g. {example}"
+            ))
+        })?;
+        let slot = match key.trim() {
+            "E" => &mut e,
+            "nu" => &mut nu,
+            "sigma_c" => &mut c,
+            "sigma_t" => &mut t,
+            other => {
+                return Err(AppError(format!(
+                    "--target: unknown property \"{other}\"; the properties are E, nu, sigma_c, sigma_t (e.g. {example})"
+                )))
+            }
+        };
+        *slot = Some(v * scale);
+    }
+    let need = |v: Option<f64>, name: &str| {
+        v.filter(|v| v.is_finite() && *v > 0.0).ok_or_else(|| {
+            AppError(format!(
+                "--target needs a positive {name}; write e.g. {example}"
+            ))
+        })
+    };
+    let nu = need(nu, "nu")?;
+    if nu >= 0.5 {
+        return Err(AppError(format!("--target: nu = {nu} must be below 0.5")));
+    }
+    Ok(MacroProperties {
+        young_modulus_pa: need(e, "E")?,
+        poisson_ratio: nu,
+        compressive_strength_pa: need(c, "sigma_c")?,
+        tensile_strength_pa: need(t, "sigma_t")?,
+    })
+}
+
+/// A base material for `rockcut calibrate` without `--base`: sandstone-like density, friction
+/// 0.5, local damping 0.7, and laboratory specimens 48 (2D) or 24 (3D) mean radii wide.
+pub fn default_base(dim: Dimension, r_min: f64, r_max: f64, seed: u64) -> RockMaterial {
+    let r = 0.5 * (r_min + r_max);
+    let width = match dim {
+        Dimension::D2 => 48.0 * r,
+        Dimension::D3 => 24.0 * r,
+    };
+    RockMaterial {
+        name: "calibrated".into(),
+        dimension: dim,
+        micro: crate::material_file::micro(2650.0, 1.0, 0.0, 1.0, 1.0, 0.5),
+        packing: crate::scene::PackingSpec(PackingKind::Random {
+            r_min,
+            r_max,
+            seed,
+            solid_fraction: None,
+        }),
+        bond_gap: NonNegative(0.05),
+        damping: crate::scene::default_damping(),
+        lab: crate::material_file::LabSpec {
+            ucs_width: width,
+            brazilian_diameter: width,
+            ..Default::default()
+        },
+        measured: None,
+    }
+}
+
+/// Writes a relationships table as JSON, with `<stem>_elastic.png` and `<stem>_strength.png`
+/// beside it.
+pub fn write_table(table: &Relationships, path: &Path) -> Result<(), AppError> {
+    let fail =
+        |p: &Path, e: std::io::Error| AppError(format!("{}: cannot write: {e}", p.display()));
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| fail(dir, e))?;
+    }
+    let json = serde_json::to_string_pretty(table).expect("table serialises");
+    crate::output::write_atomic(path, json.as_bytes()).map_err(|e| fail(path, e))?;
+    let stem = path.with_extension("");
+    for (plot, suffix) in table.plots().iter().zip(["elastic", "strength"]) {
+        let png = std::path::PathBuf::from(format!("{}_{suffix}.png", stem.display()));
+        crate::output::write_atomic(&png, &plot.png()).map_err(|e| fail(&png, e))?;
+    }
+    Ok(())
+}
+
+/// Target against achieved, one property a line.
+pub fn comparison(c: &Calibration) -> String {
+    let rows = [
+        (
+            "E",
+            c.target.young_modulus_pa / 1e9,
+            c.achieved.young_modulus_pa / 1e9,
+            "GPa",
+        ),
+        ("nu", c.target.poisson_ratio, c.achieved.poisson_ratio, ""),
+        (
+            "sigma_c",
+            c.target.compressive_strength_pa / 1e6,
+            c.achieved.compressive_strength_pa / 1e6,
+            "MPa",
+        ),
+        (
+            "sigma_t",
+            c.target.tensile_strength_pa / 1e6,
+            c.achieved.tensile_strength_pa / 1e6,
+            "MPa",
+        ),
+    ];
+    let mut s = String::from("property   target      achieved    error\n");
+    for ((name, t, a, unit), e) in rows.iter().zip(c.errors) {
+        s.push_str(&format!(
+            "{name:<10} {t:<9.4} {a:<9.4} {unit:<4} {:+.1} %\n",
+            100.0 * e
+        ));
+    }
+    s.push_str(&format!(
+        "kn = {:.6e}  kt = {:.6e}  Rn = {:.6e}  Rt = {:.6e}",
+        c.material.kn, c.material.kt, c.material.rn, c.material.rt
+    ));
+    s
+}
+
+/// Writes the calibrated material file (re-read to check it) and `<file>.calibration.json`.
+pub fn write_calibration(
+    material: &RockMaterial,
+    calibration: &Calibration,
+    path: &Path,
+    command: &str,
+) -> Result<(), AppError> {
+    let fail =
+        |p: &Path, e: std::io::Error| AppError(format!("{}: cannot write: {e}", p.display()));
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| fail(dir, e))?;
+    }
+    let mut header = format!("Written by: {command}\n");
+    header.push_str(&comparison(calibration));
+    for note in &calibration.notes {
+        header.push_str(&format!("\nnote: {note}"));
+    }
+    let text = crate::material_file::to_ron(material, &header);
+    MaterialFile::parse(path, text.clone())
+        .map_err(|e| AppError(format!("the calibrated material does not read back: {e}")))?;
+    crate::output::write_atomic(path, text.as_bytes()).map_err(|e| fail(path, e))?;
+    let report = std::path::PathBuf::from(format!("{}.calibration.json", path.display()));
+    let json = serde_json::to_string_pretty(calibration).expect("calibration serialises");
+    crate::output::write_atomic(&report, json.as_bytes()).map_err(|e| fail(&report, e))
+}

@@ -1,0 +1,177 @@
+//! The virtual rock laboratory: UCS and Brazilian tests against analytic solutions, their
+//! independence of the loading rate, their outputs, and calibration back to known micro
+//! parameters.
+
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+use rockcut::calibrate::{calibrate, measure, CalibrationRequest, Relationships, StrengthPriority};
+use rockcut::lab::{brazilian_tensile_strength, run_lab, LabOptions, LabResult, LabTest};
+use rockcut::material_file::MaterialFile;
+
+/// A 2D material file: radii 1–1.5 mm, UCS 30 × 60 mm, Brazilian disc 40 mm, at `rate` (1/s).
+fn small_material(kn: f64, kt: f64, rn: f64, rt: f64, rate: f64) -> MaterialFile {
+    let text = format!(
+        "RockMaterial(name: \"small\", dimension: D2,
+           micro: (density: 2650.0, kn: {kn:e}, kt: {kt:e}, rn: {rn:e}, rt: {rt:e}, friction: 0.5),
+           packing: Random(r_min: 1.0e-3, r_max: 1.5e-3, seed: 2),
+           lab: (ucs_width: 0.03, brazilian_diameter: 0.04, strain_rate: {rate}))"
+    );
+    MaterialFile::parse(Path::new("small.ron"), text).expect("valid material")
+}
+
+fn lab(file: &MaterialFile, test: LabTest) -> LabResult {
+    run_lab(file, test, &LabOptions::default(), &AtomicBool::new(false)).expect("lab run")
+}
+
+/// A hexagonal lattice of bonded discs with normal and shear springs is isotropic, with
+/// E = 2√3 kn (kn + kt)/(3 kn + kt) and ν = (kn − kt)/(3 kn + kt) (plane stress, unit thickness;
+/// strain energy of the three bond directions of a cell of area 2√3 r²). A specimen N discs wide
+/// is softer by its free edges, by a layer of about one disc: E_N ≈ E (1 − c/N). Specimens 20 and
+/// 40 discs wide show that layer halving, and their extrapolation 2 E₄₀ − E₂₀ gives E to 1 %; ν,
+/// measured on the free sides, is within 0.015 of the analytic value.
+#[test]
+fn ucs_of_a_hexagonal_lattice_matches_the_analytic_elastic_constants() {
+    let ucs = |kt_over_kn: f64, width: f64| {
+        let (kn, kt) = (1.6e10, kt_over_kn * 1.6e10);
+        let text = format!(
+            "RockMaterial(name: \"hex\", dimension: D2,
+               micro: (density: 2650.0, kn: {kn:e}, kt: {kt:e}, rn: 1e12, rt: 1e12, friction: 0.5),
+               packing: Regular(radius: 1.0e-3),
+               lab: (ucs_width: {width}, strain_rate: 0.125))"
+        );
+        let file = MaterialFile::parse(Path::new("hex.ron"), text).unwrap();
+        let opts = LabOptions {
+            max_platen_strain: 5e-4,
+            ..LabOptions::default()
+        };
+        let r = run_lab(&file, LabTest::Ucs, &opts, &AtomicBool::new(false)).unwrap();
+        assert_eq!(r.bonds_broken, 0);
+        (r.young_modulus_pa.unwrap(), r.poisson_ratio.unwrap())
+    };
+    for kt_over_kn in [0.0, 0.2, 0.5] {
+        let (kn, kt) = (1.0, kt_over_kn);
+        let e = 2.0 * 3f64.sqrt() * 1.6e10 * kn * (kn + kt) / (3.0 * kn + kt);
+        let nu = (kn - kt) / (3.0 * kn + kt);
+        let (e20, _) = ucs(kt_over_kn, 0.04);
+        let (e40, nu40) = ucs(kt_over_kn, 0.08);
+        let (d20, d40) = (1.0 - e20 / e, 1.0 - e40 / e);
+        assert!(
+            d20 > 0.0 && (d40 / d20 - 0.5).abs() < 0.1,
+            "kt/kn = {kt_over_kn}: the edge deficit goes {d20:.4} -> {d40:.4} from 20 to 40 discs"
+        );
+        let extrapolated = 2.0 * e40 - e20;
+        assert!(
+            (extrapolated / e - 1.0).abs() < 0.01,
+            "kt/kn = {kt_over_kn}: E extrapolated {extrapolated:.4e}, analytic {e:.4e}"
+        );
+        assert!(
+            (nu40 - nu).abs() < 0.015,
+            "kt/kn = {kt_over_kn}: nu = {nu40:.4}, analytic {nu:.4}"
+        );
+    }
+}
+
+#[test]
+fn brazilian_strength_is_two_f_over_pi_d_t_and_the_disc_splits_along_the_loaded_diameter() {
+    // A known case: 10 kN on a 50 mm disc 25 mm thick.
+    let sigma = brazilian_tensile_strength(1.0e4, 0.05, 0.025);
+    assert!((sigma - 5.092_958e6).abs() < 1.0, "{sigma}");
+
+    let file = small_material(1.6e10, 8.0e9, 6.0e4, 6.0e4, 0.125);
+    let bt = lab(&file, LabTest::Brazilian);
+    assert!(bt.failed, "the disc must split");
+    let peak = bt.curve.iter().map(|c| c.force_n).fold(0.0, f64::max);
+    let expected = 2.0 * peak / (std::f64::consts::PI * 0.04 * 1.0);
+    assert_eq!(bt.tensile_strength_pa, Some(expected));
+    let near = bt.broken_near_loaded_diameter.unwrap();
+    assert!(
+        near > 0.5,
+        "only {near:.2} of the broken bonds lie near the loaded diameter"
+    );
+}
+
+#[test]
+fn halving_the_loading_rate_changes_e_and_the_strengths_by_less_than_3_percent() {
+    let at = |rate| {
+        let file = small_material(1.6e10, 8.0e9, 6.0e4, 6.0e4, rate);
+        (lab(&file, LabTest::Ucs), lab(&file, LabTest::Brazilian))
+    };
+    let (ucs_a, bt_a) = at(0.125);
+    let (ucs_b, bt_b) = at(0.0625);
+    let change = |a: Option<f64>, b: Option<f64>| (b.unwrap() / a.unwrap() - 1.0).abs();
+    for (name, c) in [
+        ("E", change(ucs_a.young_modulus_pa, ucs_b.young_modulus_pa)),
+        (
+            "sigma_c",
+            change(ucs_a.peak_stress_pa, ucs_b.peak_stress_pa),
+        ),
+        (
+            "sigma_t",
+            change(bt_a.tensile_strength_pa, bt_b.tensile_strength_pa),
+        ),
+    ] {
+        assert!(
+            c < 0.03,
+            "{name} changed by {:.2} % when the rate was halved",
+            100.0 * c
+        );
+    }
+    assert!(ucs_a.failed && ucs_b.failed && bt_a.failed && bt_b.failed);
+}
+
+#[test]
+fn lab_outputs_hold_the_properties_the_curve_and_a_plot() {
+    let file = small_material(1.6e10, 8.0e9, 6.0e4, 6.0e4, 0.125);
+    let ucs = lab(&file, LabTest::Ucs);
+    let dir = tempfile::tempdir().unwrap();
+    ucs.write(dir.path()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    for key in ["young_modulus_pa", "poisson_ratio", "peak_stress_pa"] {
+        assert!(summary[key].as_f64().is_some_and(|v| v > 0.0), "{key}");
+    }
+    let csv = std::fs::read_to_string(dir.path().join("curve.csv")).unwrap();
+    assert!(csv.starts_with("time_s,platen_strain,axial_strain,lateral_strain,force_n,stress_pa"));
+    assert_eq!(csv.lines().count(), ucs.curve.len() + 1);
+    let png = std::fs::read(dir.path().join("curve.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    // The gauges see less strain than the platens, whose contacts add their compliance.
+    let peak = ucs
+        .curve
+        .iter()
+        .max_by(|a, b| a.stress_pa.total_cmp(&b.stress_pa))
+        .unwrap();
+    assert!(peak.axial_strain < peak.platen_strain);
+}
+
+/// Choose micro parameters, measure E, ν, σc, σt, and calibrate from those targets: kn, kt and
+/// Rn come back within 5 %. Rt/Rn is given (σc/σt hardly depends on it, see README).
+#[test]
+fn calibration_recovers_the_micro_parameters_of_measured_properties() {
+    let (kn, kt, rn) = (1.2e10, 0.42 * 1.2e10, 5.0e4);
+    let truth = small_material(kn, kt, rn, rn, 0.125);
+    let stop = AtomicBool::new(false);
+    let target = measure(&truth.material, &stop).unwrap();
+    let table = Relationships::load(Path::new("assets/relationships_2d.json")).unwrap();
+    let base = small_material(1.0, 0.0, 1.0, 1.0, 0.125).material;
+    let request = CalibrationRequest {
+        target,
+        rt_over_rn: Some(1.0),
+        priority: StrengthPriority::Tensile,
+        tolerance: 0.01,
+        max_iterations: 6,
+    };
+    let (material, report) =
+        calibrate(&base, &table, &request, &stop, |line| eprintln!("{line}")).unwrap();
+    let m = material.micro;
+    for (name, got, want) in [("kn", m.kn.0, kn), ("kt", m.kt.0, kt), ("rn", m.rn.0, rn)] {
+        assert!(
+            (got / want - 1.0).abs() < 0.05,
+            "{name} = {got:.4e}, chosen {want:.4e}; runs: {:#?}",
+            report.iterations
+        );
+    }
+    assert!(report.errors[0].abs() < 0.01 && report.errors[3].abs() < 0.01);
+}
