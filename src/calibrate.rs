@@ -409,10 +409,11 @@ pub fn sweep(
             c / 1e6,
             t / 1e6,
             c / t,
-            if ucs.failed && bt.failed {
-                ""
-            } else {
-                "  (a specimen did not fail)"
+            match (ucs.failed, bt.failed) {
+                (true, true) => "",
+                (false, true) => "  (the UCS specimen kept its load: its largest stress is taken)",
+                (true, false) => "  (the Brazilian disc did not split: its largest load is taken)",
+                (false, false) => "  (neither specimen failed: their largest loads are taken)",
             }
         ));
         strength.push(row);
@@ -653,7 +654,11 @@ pub fn calibrate(
                 / (2.0 * 1.1f64.ln());
             if slope.abs() > 0.05 {
                 let step = (compressive / tensile).ln() / slope;
+                let (c0, t0) = table.strength_groups_at(rt_over_rn);
                 rt_over_rn *= step.clamp(-1.0, 1.0).exp();
+                // The strengths move with Rt/Rn too: keep their geometric mean where Rn put it.
+                let (c1, t1) = table.strength_groups_at(rt_over_rn);
+                rn *= ((c0 * t0) / (c1 * t1)).sqrt();
             }
         }
     }

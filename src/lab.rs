@@ -162,7 +162,8 @@ pub fn slope(points: &[(f64, f64)]) -> Option<f64> {
     (sxx > 0.0).then(|| sxy / sxx)
 }
 
-/// Specimen geometry: the region, its loaded height (m), the loaded area or Brazilian D·t.
+/// Specimen geometry: the region it fills, its height between the platens (m) and its width or
+/// diameter, height and thickness (m; 1 in 2D).
 struct Specimen {
     region: Region,
     height: f64,
@@ -388,6 +389,7 @@ pub fn run_lab(
         path: file.path.clone(),
         text: file.text.clone(),
         scene,
+        warnings: Vec::new(),
     };
     let mut prepared = prepare(&scene_file)?;
     // The platens start on the specimen's outermost particles, so the loading starts at once

@@ -209,6 +209,9 @@ fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, AppError> {
 
 fn check(path: &std::path::Path) -> Result<(), AppError> {
     let file = SceneFile::load(path)?;
+    for w in &file.warnings {
+        eprintln!("warning: {w}");
+    }
     let prepared = prepare(&file)?;
     let s = &file.scene;
     let setup = &prepared.setup;
@@ -253,6 +256,9 @@ fn main() -> ExitCode {
         } => (|| {
             let mode = parse_rerun(&rerun)?;
             let file = SceneFile::load(&scene)?;
+            for w in &file.warnings {
+                eprintln!("warning: {w}");
+            }
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&file.scene.name));
             let stop = Arc::new(AtomicBool::new(false));
             let flag = stop.clone();

@@ -144,7 +144,14 @@ impl MaterialFile {
     }
 
     pub fn parse(path: &Path, text: String) -> Result<Self, SceneError> {
-        let material: RockMaterial = parse_ron(path, &text)?;
+        let material: RockMaterial = parse_ron(path, &text).map_err(|mut e| {
+            if e.message.contains("found `Scene`") {
+                e.message.push_str(
+                    "; this is a scene file, and a material file is wanted here (scenes/materials/README.md)",
+                );
+            }
+            e
+        })?;
         let file = Self {
             path: path.to_owned(),
             text,
@@ -208,7 +215,7 @@ pub fn to_ron(m: &RockMaterial, header: &str) -> String {
     });
     let comment: String = header.lines().map(|l| format!("// {l}\n")).collect();
     format!(
-        "{comment}RockMaterial(\n    name: \"{name}\",\n    dimension: {dim:?},\n    micro: (\n        density: {density},   // kg/m³\n        kn: {kn:e},   // {stiffness}\n        kt: {kt:e},   // {stiffness}\n        rn: {rn:e},   // {strength}\n        rt: {rt:e},   // {strength}\n        friction: {friction},\n    ),\n    packing: {packing},   // m\n    bond_gap: {gap},\n    damping: {damping},\n    lab: (\n        ucs_width: {uw},   // m\n        ucs_height: {uh},   // m (0: twice the width)\n        brazilian_diameter: {bd},   // m\n        brazilian_thickness: {bt},   // m (3D; 0: half the diameter)\n        strain_rate: {rate},   // 1/s\n        stop_fraction: {stop},\n    ),\n{measured})\n",
+        "{comment}RockMaterial(\n    name: \"{name}\",\n    dimension: {dim:?},\n    micro: (\n        density: {density:?},   // kg/m³\n        kn: {kn:e},   // {stiffness}\n        kt: {kt:e},   // {stiffness}\n        rn: {rn:e},   // {strength}\n        rt: {rt:e},   // {strength}\n        friction: {friction:?},\n    ),\n    packing: {packing},   // m\n    bond_gap: {gap:?},\n    damping: {damping},\n    lab: (\n        ucs_width: {uw:?},   // m\n        ucs_height: {uh:?},   // m (0: twice the width)\n        brazilian_diameter: {bd:?},   // m\n        brazilian_thickness: {bt:?},   // m (3D; 0: half the diameter)\n        strain_rate: {rate:?},   // 1/s\n        stop_fraction: {stop:?},\n    ),\n{measured})\n",
         name = m.name,
         dim = m.dimension,
         density = micro.density.0,
@@ -216,14 +223,14 @@ pub fn to_ron(m: &RockMaterial, header: &str) -> String {
         kt = micro.kt.0,
         rn = micro.rn.0,
         rt = micro.rt.0,
-        friction = format!("{:?}", micro.friction.0),
-        gap = format!("{:?}", m.bond_gap.0),
-        uw = format!("{:?}", l.ucs_width),
-        uh = format!("{:?}", l.ucs_height),
-        bd = format!("{:?}", l.brazilian_diameter),
-        bt = format!("{:?}", l.brazilian_thickness),
-        rate = format!("{:?}", l.strain_rate),
-        stop = format!("{:?}", l.stop_fraction),
+        friction = micro.friction.0,
+        gap = m.bond_gap.0,
+        uw = l.ucs_width,
+        uh = l.ucs_height,
+        bd = l.brazilian_diameter,
+        bt = l.brazilian_thickness,
+        rate = l.strain_rate,
+        stop = l.stop_fraction,
     )
 }
 

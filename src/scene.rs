@@ -465,6 +465,8 @@ pub struct SceneFile {
     pub path: PathBuf,
     pub text: String,
     pub scene: Scene,
+    /// What is allowed but probably not meant (shown by `check` and `run`).
+    pub warnings: Vec<String>,
 }
 
 impl SceneFile {
@@ -485,6 +487,7 @@ impl SceneFile {
             path: path.to_owned(),
             text,
             scene,
+            warnings: Vec::new(),
         };
         file.include_material_files()?;
         file.check_references()?;
@@ -523,6 +526,17 @@ impl SceneFile {
                     self.scene.dimension,
                     self.scene.dimension
                 )));
+            }
+            let (r_min, r_max) = material.radius_range();
+            for (k, sp) in self.scene.specimens.iter().enumerate() {
+                let (a, b) = crate::material_file::radius_range(&sp.packing.0);
+                if sp.material == name
+                    && ((a / r_min - 1.0).abs() > 0.1 || (b / r_max - 1.0).abs() > 0.1)
+                {
+                    self.warnings.push(format!(
+                        "specimen {k} packs radii {a:e}–{b:e} m, but material \"{name}\" ({relative}) holds for {r_min:e}–{r_max:e} m; scale its parameters (scenes/materials/README.md) or recalibrate with `rockcut calibrate --radii {a:e}..{b:e}`"
+                    ));
+                }
             }
             self.scene.materials.insert(name, material.material.micro);
         }

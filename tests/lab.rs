@@ -111,6 +111,10 @@ fn halving_the_loading_rate_changes_e_and_the_strengths_by_less_than_3_percent()
             change(bt_a.tensile_strength_pa, bt_b.tensile_strength_pa),
         ),
     ] {
+        eprintln!(
+            "{name} changed by {:.2} % when the rate was halved",
+            100.0 * c
+        );
         assert!(
             c < 0.03,
             "{name} changed by {:.2} % when the rate was halved",

@@ -269,3 +269,49 @@ fn calibration_targets_and_radius_ranges_are_checked() {
     assert_eq!(parse_radii("1e-3..1.5e-3").unwrap(), (1e-3, 1.5e-3));
     assert!(parse_radii("1.5e-3..1e-3").is_err() && parse_radii("1mm").is_err());
 }
+
+#[test]
+fn a_specimen_packed_finer_than_its_material_file_is_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("rock.ron"), MATERIAL_2D).unwrap();
+    let scene = GOOD
+        .replacen(
+            "materials: {",
+            "material_files: { \"filed\": \"rock.ron\" },\n    materials: {",
+            1,
+        )
+        .replacen("material: \"sandstone\"", "material: \"filed\"", 1);
+    let path = dir.path().join("scene.ron");
+    std::fs::write(&path, &scene).unwrap();
+    let file = SceneFile::load(&path).unwrap();
+    assert_eq!(file.warnings.len(), 1, "{:?}", file.warnings);
+    assert!(
+        file.warnings[0].contains("rockcut calibrate --radii"),
+        "{}",
+        file.warnings[0]
+    );
+}
+
+#[test]
+fn every_shipped_scene_and_material_file_reads() {
+    for dir in ["scenes", "scenes/materials", "assets"] {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "ron") {
+                let text = std::fs::read_to_string(&path).unwrap();
+                if text.contains("RockMaterial(") {
+                    rockcut::material_file::MaterialFile::load(&path)
+                        .unwrap_or_else(|e| panic!("{e}"));
+                } else {
+                    let file = SceneFile::load(&path).unwrap_or_else(|e| panic!("{e}"));
+                    assert!(
+                        file.warnings.is_empty(),
+                        "{}: {:?}",
+                        path.display(),
+                        file.warnings
+                    );
+                }
+            }
+        }
+    }
+}
