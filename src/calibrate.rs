@@ -47,20 +47,14 @@ pub fn strength_group(dim: Dimension, strength: f64, rn: f64, r: f64) -> f64 {
     }
 }
 
-/// kn from E and the modulus group (inverse of [`modulus_group`]).
+/// kn from E and the modulus group (inverse of [`modulus_group`], which is linear in 1/kn).
 fn kn_for(dim: Dimension, young: f64, group: f64, r: f64) -> f64 {
-    match dim {
-        Dimension::D2 => young / group,
-        Dimension::D3 => young * r / group,
-    }
+    modulus_group(dim, young, 1.0, r) / group
 }
 
-/// Rn from a strength and its group (inverse of [`strength_group`]).
+/// Rn from a strength and its group (inverse of [`strength_group`], linear in 1/Rn).
 fn rn_for(dim: Dimension, strength: f64, group: f64, r: f64) -> f64 {
-    match dim {
-        Dimension::D2 => strength * r / group,
-        Dimension::D3 => strength * r * r / group,
-    }
+    strength_group(dim, strength, 1.0, r) / group
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -57,6 +57,12 @@ fn build_tool(
     // Occurrence 0 of `name` is the scene's own, then the walls', then the tools'.
     let at = |msg: String| file.error_at("name", 1 + file.scene.walls.len() + k, msg);
     let segments = |s: Option<u32>, default: u32| s.unwrap_or(default).max(8);
+    let invalid = |kind: &str, e: String| {
+        at(format!(
+            "tool \"{}\": the {kind} parameters give no valid shape: {e}",
+            spec.name
+        ))
+    };
     let (surface, disc_radius) = match &spec.shape {
         ToolShapeSpec::Pick {
             tip_radius,
@@ -82,15 +88,7 @@ fn build_tool(
                 Dimension::D2 => pick.section(),
                 Dimension::D3 => pick.mesh(),
             };
-            (
-                s.map_err(|e| {
-                    at(format!(
-                        "tool \"{}\": the pick parameters give no valid shape: {e}",
-                        spec.name
-                    ))
-                })?,
-                None,
-            )
+            (s.map_err(|e| invalid("pick", e.to_string()))?, None)
         }
         ToolShapeSpec::Disc {
             diameter,
@@ -111,12 +109,7 @@ fn build_tool(
                 Dimension::D3 => disc.mesh(),
             };
             (
-                s.map_err(|e| {
-                    at(format!(
-                        "tool \"{}\": the disc parameters give no valid shape: {e}",
-                        spec.name
-                    ))
-                })?,
+                s.map_err(|e| invalid("disc", e.to_string()))?,
                 Some(disc.radius()),
             )
         }
