@@ -20,6 +20,7 @@ use rockcut_systems::packing::{PackingKind, PackingStats};
 use rockcut_systems::params::Dimension;
 
 use crate::lab::{run_lab, LabOptions, LabTest};
+use crate::lab_series::{run_lab_series, LabSeries, Scatter};
 use crate::material_file::{radius_range, MacroProperties, MaterialFile, RockMaterial};
 use crate::plot::{LinePlot, Series};
 use crate::run::AppError;
@@ -93,7 +94,15 @@ pub struct Relationships {
     pub elastic: Vec<ElasticRow>,
     /// kt/kn of the strength sweep.
     pub strength_kt_over_kn: f64,
+    /// Specimens (seeds) whose mean strengths each strength row holds.
+    #[serde(default = "one_specimen")]
+    pub strength_specimens: usize,
     pub strength: Vec<StrengthRow>,
+}
+
+/// Tables written before series of specimens hold one specimen per row.
+fn one_specimen() -> usize {
+    1
 }
 
 /// Linear interpolation of y at x in rows sorted by x; clamped at the ends.
@@ -293,31 +302,58 @@ fn with_micro(base: &RockMaterial, kn: f64, kt: f64, rn: f64, rt: f64) -> RockMa
     m
 }
 
-/// E, ν, σc and σt of a material: one UCS and one Brazilian test.
-pub fn measure(material: &RockMaterial, stop: &AtomicBool) -> Result<MacroProperties, AppError> {
+/// What the verification runs of a material measured: the means over `lab.specimens`
+/// specimens of each test, and their sample standard deviations.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Measurement {
+    pub mean: MacroProperties,
+    pub std: MacroProperties,
+    pub specimens: usize,
+}
+
+/// E, ν, σc and σt of a material: a UCS and a Brazilian series of `lab.specimens` each.
+pub fn measure(material: &RockMaterial, stop: &AtomicBool) -> Result<Measurement, AppError> {
     let file = in_memory(material.clone());
     let opts = LabOptions::default();
-    let ucs = run_lab(&file, LabTest::Ucs, &opts, stop)?;
-    let bt = run_lab(&file, LabTest::Brazilian, &opts, stop)?;
+    let ucs = run_lab_series(&file, LabTest::Ucs, &opts, stop)?;
+    let bt = run_lab_series(&file, LabTest::Brazilian, &opts, stop)?;
+    if !(ucs.completed() && bt.completed()) {
+        return Err(AppError("interrupted".into()));
+    }
     let missing = |what: &str| {
         AppError(format!(
             "the verification run of {} gave no {what}; the specimen may be too small or the rate too high",
             material.name
         ))
     };
-    for r in [&ucs, &bt] {
+    for r in ucs.specimens.iter().chain(&bt.specimens) {
         if !r.failed {
             eprintln!(
-                "warning: the {:?} specimen of {} kept its load up to {} platen strain; its peak is taken as the strength",
+                "warning: a {:?} specimen of {} kept its load up to {} platen strain; its peak is taken as the strength",
                 r.test, material.name, opts.max_platen_strain
             );
         }
     }
-    Ok(MacroProperties {
-        young_modulus_pa: ucs.young_modulus_pa.ok_or_else(|| missing("E"))?,
-        poisson_ratio: ucs.poisson_ratio.ok_or_else(|| missing("ν"))?,
-        compressive_strength_pa: ucs.peak_stress_pa.ok_or_else(|| missing("σc"))?,
-        tensile_strength_pa: bt.tensile_strength_pa.ok_or_else(|| missing("σt"))?,
+    let [e, nu, c, t] = [
+        ucs.scatter(|r| r.young_modulus_pa)
+            .ok_or_else(|| missing("E"))?,
+        ucs.scatter(|r| r.poisson_ratio)
+            .ok_or_else(|| missing("ν"))?,
+        ucs.scatter(|r| r.peak_stress_pa)
+            .ok_or_else(|| missing("σc"))?,
+        bt.scatter(|r| r.tensile_strength_pa)
+            .ok_or_else(|| missing("σt"))?,
+    ];
+    let props = |f: fn(&Scatter) -> f64| MacroProperties {
+        young_modulus_pa: f(&e),
+        poisson_ratio: f(&nu),
+        compressive_strength_pa: f(&c),
+        tensile_strength_pa: f(&t),
+    };
+    Ok(Measurement {
+        mean: props(|s| s.mean),
+        std: props(|s| s.std),
+        specimens: material.lab.specimens,
     })
 }
 
@@ -386,13 +422,20 @@ pub fn sweep(
         let m = with_micro(base, kn, base.micro.kt.0, rn, q * rn);
         let file = in_memory(m);
         let opts = LabOptions::default();
-        let ucs = run_lab(&file, LabTest::Ucs, &opts, stop)?;
-        let bt = run_lab(&file, LabTest::Brazilian, &opts, stop)?;
-        brazilian_packing.get_or_insert(bt.packing);
+        let ucs = run_lab_series(&file, LabTest::Ucs, &opts, stop)?;
+        let bt = run_lab_series(&file, LabTest::Brazilian, &opts, stop)?;
+        if !(ucs.completed() && bt.completed()) {
+            return Err(AppError("interrupted".into()));
+        }
+        if let Some(first) = bt.specimens.first() {
+            brazilian_packing.get_or_insert(first.packing);
+        }
+        let mean = |s: Option<Scatter>| s.map_or(f64::NAN, |s| s.mean);
         let (c, t) = (
-            ucs.peak_stress_pa.unwrap_or(f64::NAN),
-            bt.tensile_strength_pa.unwrap_or(f64::NAN),
+            mean(ucs.scatter(|r| r.peak_stress_pa)),
+            mean(bt.scatter(|r| r.tensile_strength_pa)),
         );
+        let all_failed = |s: &LabSeries| s.specimens.iter().all(|r| r.failed);
         let row = StrengthRow {
             rt_over_rn: q,
             compressive_group: strength_group(dim, c, rn, r),
@@ -403,7 +446,7 @@ pub fn sweep(
             c / 1e6,
             t / 1e6,
             c / t,
-            match (ucs.failed, bt.failed) {
+            match (all_failed(&ucs), all_failed(&bt)) {
                 (true, true) => "",
                 (false, true) => "  (the UCS specimen kept its load: its largest stress is taken)",
                 (true, false) => "  (the Brazilian disc did not split: its largest load is taken)",
@@ -444,6 +487,7 @@ pub fn sweep(
         brazilian_packing: brazilian_packing.expect("at least one strength row"),
         elastic,
         strength_kt_over_kn: kt_over_kn,
+        strength_specimens: base.lab.specimens,
         strength,
     })
 }
@@ -474,7 +518,11 @@ pub struct Iteration {
     pub kt: f64,
     pub rn: f64,
     pub rt: f64,
+    /// Means over the specimens.
     pub achieved: MacroProperties,
+    /// Standard deviations over the specimens (0 with one specimen).
+    pub scatter: MacroProperties,
+    pub specimens: usize,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -482,6 +530,9 @@ pub struct Calibration {
     pub material: RockMaterialSummary,
     pub target: MacroProperties,
     pub achieved: MacroProperties,
+    /// Standard deviations of the achieved properties over the specimens.
+    pub scatter: MacroProperties,
+    pub specimens: usize,
     /// Relative errors (achieved/target − 1) of E, ν, σc, σt.
     pub errors: [f64; 4],
     pub converged: bool,
@@ -580,7 +631,8 @@ pub fn calibrate(
     let mut converged = false;
     for k in 0..request.max_iterations {
         let m = with_micro(base, kn, kt_over_kn * kn, rn, rt_over_rn * rn);
-        let achieved = measure(&m, stop)?;
+        let measured = measure(&m, stop)?;
+        let achieved = measured.mean;
         let errors = relative_errors(&achieved, &t);
         report(&format!(
             "run {}: kn = {:.5e}  kt/kn = {:.4}  Rn = {:.5e}  Rt/Rn = {:.3}  ->  E {:+.1} %  nu {:+.1} %  sigma_c {:+.1} %  sigma_t {:+.1} %",
@@ -600,6 +652,8 @@ pub fn calibrate(
             rn,
             rt: rt_over_rn * rn,
             achieved,
+            scatter: measured.std,
+            specimens: measured.specimens,
         });
         let matched = |e: f64| e.abs() <= request.tolerance;
         let strengths_ok = match (both, match_tensile) {
@@ -680,6 +734,8 @@ pub fn calibrate(
         },
         target: t,
         achieved: chosen.achieved,
+        scatter: chosen.scatter,
+        specimens: chosen.specimens,
         errors: relative_errors(&chosen.achieved, &t),
         converged,
         notes,
@@ -775,6 +831,7 @@ pub fn default_base(dim: Dimension, r_min: f64, r_max: f64, seed: u64) -> RockMa
         lab: crate::material_file::LabSpec {
             ucs_width: width,
             brazilian_diameter: width,
+            specimens: 3,
             ..Default::default()
         },
         measured: None,
@@ -801,31 +858,31 @@ pub fn write_table(table: &Relationships, path: &Path) -> Result<(), AppError> {
 
 /// Target against achieved, one property a line.
 pub fn comparison(c: &Calibration) -> String {
-    let rows = [
-        (
-            "E",
-            c.target.young_modulus_pa / 1e9,
-            c.achieved.young_modulus_pa / 1e9,
-            "GPa",
-        ),
-        ("nu", c.target.poisson_ratio, c.achieved.poisson_ratio, ""),
-        (
-            "sigma_c",
-            c.target.compressive_strength_pa / 1e6,
-            c.achieved.compressive_strength_pa / 1e6,
-            "MPa",
-        ),
-        (
-            "sigma_t",
-            c.target.tensile_strength_pa / 1e6,
-            c.achieved.tensile_strength_pa / 1e6,
-            "MPa",
-        ),
+    type Row = (&'static str, fn(&MacroProperties) -> f64, &'static str);
+    let rows: [Row; 4] = [
+        ("E", |p| p.young_modulus_pa / 1e9, "GPa"),
+        ("nu", |p| p.poisson_ratio, ""),
+        ("sigma_c", |p| p.compressive_strength_pa / 1e6, "MPa"),
+        ("sigma_t", |p| p.tensile_strength_pa / 1e6, "MPa"),
     ];
-    let mut s = String::from("property   target      achieved    error\n");
-    for ((name, t, a, unit), e) in rows.iter().zip(c.errors) {
+    let mut s = if c.specimens > 1 {
+        format!(
+            "property   target      achieved (mean ± std of {} specimens)   error\n",
+            c.specimens
+        )
+    } else {
+        String::from("property   target      achieved    error\n")
+    };
+    for ((name, value, unit), e) in rows.iter().zip(c.errors) {
+        let spread = if c.specimens > 1 {
+            format!("± {:<9.4}", value(&c.scatter))
+        } else {
+            String::new()
+        };
         s.push_str(&format!(
-            "{name:<10} {t:<9.4} {a:<9.4} {unit:<4} {:+.1} %\n",
+            "{name:<10} {:<9.4} {:<9.4} {spread}{unit:<4} {:+.1} %\n",
+            value(&c.target),
+            value(&c.achieved),
             100.0 * e
         ));
     }

@@ -142,6 +142,19 @@ fn split(sim: &Simulation) -> bool {
         .is_some_and(|&s| s as f64 >= SPLIT_FRACTION * sim.particles().len() as f64)
 }
 
+/// A Brazilian disc's load drop is its failure only once its centre has cracked: a broken bond
+/// within this fraction of the diameter from the disc's axis. Drops from particles breaking
+/// away under a platen leave the centre intact, and the platen reloads the disc.
+const CENTRAL_CRACK_RADIUS: f64 = 0.25;
+
+fn centre_cracked(sim: &Simulation, centre: DVec3, diameter: f64) -> bool {
+    let p = sim.particles();
+    sim.bonds().list.iter().filter(|b| !b.intact).any(|b| {
+        let mid = 0.5 * (p.position[b.i as usize] + p.position[b.j as usize]);
+        (mid - centre).truncate().length() <= CENTRAL_CRACK_RADIUS * diameter
+    })
+}
+
 /// Brazilian tensile strength σt = 2F/(πDt) (Pa) from the peak force F (N), the diameter D and
 /// the thickness t (m).
 pub fn brazilian_tensile_strength(force: f64, diameter: f64, thickness: f64) -> f64 {
@@ -406,6 +419,8 @@ pub fn run_lab(
         wall.point = wall.origin;
     }
     let loaded_height = top - bottom;
+    // The Brazilian disc's axis, in the x–y plane of the loading.
+    let disc_centre = DVec3::new(0.5 * spec.size[0], 0.5 * spec.size[0], 0.0);
     let packing = prepared.packings[0];
     let dt = prepared.setup.dt;
     let strain_rate = material.lab.strain_rate;
@@ -495,11 +510,15 @@ pub fn run_lab(
         if point.force_n > peak.force_n {
             peak = point;
         }
-        // Failure: with bonds broken, the load has dropped well below its peak, or it has not
-        // come back for a long stretch of strain (a residual plateau).
-        let past_peak = point.force_n < material.lab.stop_fraction * peak.force_n
-            || (point.platen_strain > PLATEAU_FACTOR * peak.platen_strain
-                && point.platen_strain - peak.platen_strain > PLATEAU_STRAIN);
+        // Failure: with bonds broken, the load has dropped well below its peak or has not come
+        // back to it for a long stretch of strain (a residual plateau). A Brazilian disc's load
+        // also drops when a particle under a platen breaks away; that is no failure unless the
+        // centre has cracked, and the platen reloads the disc.
+        let plateau = point.platen_strain > PLATEAU_FACTOR * peak.platen_strain
+            && point.platen_strain - peak.platen_strain > PLATEAU_STRAIN;
+        let dropped = point.force_n < material.lab.stop_fraction * peak.force_n
+            && (test == LabTest::Ucs || centre_cracked(&sim, disc_centre, spec.size[0]));
+        let past_peak = plateau || dropped;
         if past_peak && broken * 200 >= bonds_initial {
             failed = true;
             break;
@@ -700,6 +719,8 @@ pub struct LabOverrides {
     pub size: Option<f64>,
     pub radii: Option<(f64, f64)>,
     pub seed: Option<u64>,
+    pub specimens: Option<usize>,
+    pub bond_gap: Option<f64>,
 }
 
 impl LabOverrides {
@@ -722,6 +743,23 @@ impl LabOverrides {
                 LabTest::Ucs => m.lab.ucs_width = size,
                 LabTest::Brazilian => m.lab.brazilian_diameter = size,
             }
+        }
+        if let Some(gap) = self.bond_gap {
+            if !(gap.is_finite() && gap >= 0.0) {
+                return Err(AppError(format!(
+                    "--bond-gap {gap}: give a gap tolerance ≥ 0 as a fraction of the mean radius, e.g. 0.05"
+                )));
+            }
+            m.bond_gap = crate::scene::NonNegative(gap);
+        }
+        if let Some(n) = self.specimens {
+            if n == 0 {
+                return Err(AppError(
+                    "--specimens 0: give at least 1 (3 to 5 average out the packing's scatter)"
+                        .into(),
+                ));
+            }
+            m.lab.specimens = n;
         }
         if self.radii.is_some() || self.seed.is_some() {
             let (r0, r1, s0, fraction) = match m.packing.0 {

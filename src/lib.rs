@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod calibrate;
 pub mod lab;
+pub mod lab_series;
 pub mod material_file;
 pub mod mesh_io;
 pub mod output;

@@ -8,7 +8,8 @@ use std::sync::Arc;
 use clap::{Parser, Subcommand};
 
 use rockcut::calibrate;
-use rockcut::lab::{parse_radii, run_lab, LabOptions, LabOverrides, LabTest};
+use rockcut::lab::{parse_radii, LabOptions, LabOverrides, LabTest};
+use rockcut::lab_series::run_lab_series;
 use rockcut::material_file::MaterialFile;
 use rockcut::run::{run_scene, AppError, RerunMode, RunOptions};
 use rockcut::scene::SceneFile;
@@ -78,6 +79,13 @@ enum Command {
         /// Packing seed, overriding the file's.
         #[arg(long)]
         seed: Option<u64>,
+        /// Specimens (seeds s, s+1, …) whose mean and scatter are reported, overriding
+        /// lab.specimens.
+        #[arg(long)]
+        specimens: Option<usize>,
+        /// Bond gap tolerance (fraction of the pair's mean radius), overriding bond_gap.
+        #[arg(long)]
+        bond_gap: Option<f64>,
         /// off, save (recording.rrd in the output folder), or connect[=URL].
         #[arg(long, default_value = "off")]
         rerun: String,
@@ -143,6 +151,10 @@ enum Command {
         /// Packing seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Specimens per test of each verification run (seeds s, s+1, …), overriding the base's
+        /// lab.specimens [default without --base: 3].
+        #[arg(long)]
+        specimens: Option<usize>,
         #[arg(long)]
         threads: Option<usize>,
     },
@@ -292,6 +304,8 @@ fn main() -> ExitCode {
             size,
             radii,
             seed,
+            specimens,
+            bond_gap,
             rerun,
             threads,
             quiet,
@@ -307,6 +321,8 @@ fn main() -> ExitCode {
                 size,
                 radii: radii.as_deref().map(parse_radii).transpose()?,
                 seed,
+                specimens,
+                bond_gap,
             };
             overrides.apply(&mut file.material, test)?;
             let out = out.unwrap_or_else(|| {
@@ -327,9 +343,10 @@ fn main() -> ExitCode {
             };
             std::fs::create_dir_all(&out)
                 .map_err(|e| AppError(format!("{}: cannot create: {e}", out.display())))?;
-            let result = thread_pool(threads)?.install(|| run_lab(&file, test, &opts, &stop))?;
-            result.write(&out)?;
-            println!("{}", result.report());
+            let series =
+                thread_pool(threads)?.install(|| run_lab_series(&file, test, &opts, &stop))?;
+            series.write(&out)?;
+            println!("{}", series.report());
             println!("outputs in {}", out.display());
             Ok(())
         })(),
@@ -381,6 +398,7 @@ fn main() -> ExitCode {
             tolerance,
             iterations,
             seed,
+            specimens,
             threads,
         } => (|| {
             let dim = match dim {
@@ -408,6 +426,7 @@ fn main() -> ExitCode {
             LabOverrides {
                 radii: Some((r_min, r_max)),
                 seed: Some(seed),
+                specimens,
                 ..Default::default()
             }
             .apply(&mut base, LabTest::Ucs)?;

@@ -28,8 +28,10 @@ pub struct LabSpec {
     pub brazilian_thickness: f64,
     /// Axial strain rate imposed by the two platens (1/s); each platen moves at rate·height/2.
     pub strain_rate: f64,
-    /// A test ends once the load has fallen below this fraction of its peak.
+    /// A UCS test ends once the load has fallen below this fraction of its peak.
     pub stop_fraction: f64,
+    /// Specimens per test (packing seeds s, s+1, …); the properties are their means.
+    pub specimens: usize,
 }
 
 impl Default for LabSpec {
@@ -41,6 +43,7 @@ impl Default for LabSpec {
             brazilian_thickness: 0.0,
             strain_rate: 0.125,
             stop_fraction: 0.5,
+            specimens: 1,
         }
     }
 }
@@ -82,6 +85,12 @@ impl LabSpec {
                     "lab.{name} = {v} must be ≥ 0 (0 picks the default)"
                 ));
             }
+        }
+        if self.specimens == 0 {
+            return Err(
+                "lab.specimens = 0: give at least 1 (3 to 5 average out the packing's scatter)"
+                    .into(),
+            );
         }
         if !(self.stop_fraction > 0.0 && self.stop_fraction < 1.0) {
             return Err(format!(
@@ -215,7 +224,7 @@ pub fn to_ron(m: &RockMaterial, header: &str) -> String {
     });
     let comment: String = header.lines().map(|l| format!("// {l}\n")).collect();
     format!(
-        "{comment}RockMaterial(\n    name: \"{name}\",\n    dimension: {dim:?},\n    micro: (\n        density: {density:?},   // kg/m³\n        kn: {kn:e},   // {stiffness}\n        kt: {kt:e},   // {stiffness}\n        rn: {rn:e},   // {strength}\n        rt: {rt:e},   // {strength}\n        friction: {friction:?},\n    ),\n    packing: {packing},   // m\n    bond_gap: {gap:?},\n    damping: {damping},\n    lab: (\n        ucs_width: {uw:?},   // m\n        ucs_height: {uh:?},   // m (0: twice the width)\n        brazilian_diameter: {bd:?},   // m\n        brazilian_thickness: {bt:?},   // m (3D; 0: half the diameter)\n        strain_rate: {rate:?},   // 1/s\n        stop_fraction: {stop:?},\n    ),\n{measured})\n",
+        "{comment}RockMaterial(\n    name: \"{name}\",\n    dimension: {dim:?},\n    micro: (\n        density: {density:?},   // kg/m³\n        kn: {kn:e},   // {stiffness}\n        kt: {kt:e},   // {stiffness}\n        rn: {rn:e},   // {strength}\n        rt: {rt:e},   // {strength}\n        friction: {friction:?},\n    ),\n    packing: {packing},   // m\n    bond_gap: {gap:?},\n    damping: {damping},\n    lab: (\n        ucs_width: {uw:?},   // m\n        ucs_height: {uh:?},   // m (0: twice the width)\n        brazilian_diameter: {bd:?},   // m\n        brazilian_thickness: {bt:?},   // m (3D; 0: half the diameter)\n        strain_rate: {rate:?},   // 1/s\n        stop_fraction: {stop:?},\n        specimens: {specimens},\n    ),\n{measured})\n",
         name = m.name,
         dim = m.dimension,
         density = micro.density.0,
@@ -231,6 +240,7 @@ pub fn to_ron(m: &RockMaterial, header: &str) -> String {
         bt = l.brazilian_thickness,
         rate = l.strain_rate,
         stop = l.stop_fraction,
+        specimens = l.specimens,
     )
 }
 

@@ -7,6 +7,7 @@ use std::sync::atomic::AtomicBool;
 
 use rockcut::calibrate::{calibrate, measure, CalibrationRequest, Relationships, StrengthPriority};
 use rockcut::lab::{brazilian_tensile_strength, run_lab, LabOptions, LabResult, LabTest};
+use rockcut::lab_series::run_lab_series;
 use rockcut::material_file::MaterialFile;
 
 /// A 2D material file: radii 1–1.5 mm, UCS 30 × 60 mm, Brazilian disc 40 mm, at `rate` (1/s).
@@ -157,7 +158,7 @@ fn calibration_recovers_the_micro_parameters_of_measured_properties() {
     let (kn, kt, rn) = (1.2e10, 0.42 * 1.2e10, 5.0e4);
     let truth = small_material(kn, kt, rn, rn, 0.125);
     let stop = AtomicBool::new(false);
-    let target = measure(&truth.material, &stop).unwrap();
+    let target = measure(&truth.material, &stop).unwrap().mean;
     let table = Relationships::load(Path::new("assets/relationships_2d.json")).unwrap();
     let base = small_material(1.0, 0.0, 1.0, 1.0, 0.125).material;
     let request = CalibrationRequest {
@@ -178,4 +179,40 @@ fn calibration_recovers_the_micro_parameters_of_measured_properties() {
         );
     }
     assert!(report.errors[0].abs() < 0.01 && report.errors[3].abs() < 0.01);
+}
+
+/// A series of two Brazilian discs (seeds 2, 3) is two packings of the material: its mean and
+/// sample standard deviation are those of the specimens' own σt, each specimen writes its
+/// results into its own folder and the series' summary carries the mean.
+#[test]
+fn a_series_of_specimens_reports_the_mean_and_scatter_of_its_packings() {
+    let mut file = small_material(1.6e10, 8.0e9, 6.0e4, 6.0e4, 0.125);
+    file.material.lab.specimens = 2;
+    let stop = AtomicBool::new(false);
+    let series = run_lab_series(&file, LabTest::Brazilian, &LabOptions::default(), &stop).unwrap();
+    assert_eq!(series.seeds, [2, 3]);
+    let sigma: Vec<f64> = series
+        .specimens
+        .iter()
+        .map(|r| r.tensile_strength_pa.unwrap())
+        .collect();
+    assert!(sigma[0] != sigma[1], "{sigma:?}");
+    let mean = 0.5 * (sigma[0] + sigma[1]);
+    let std = (sigma[0] - sigma[1]).abs() / 2f64.sqrt();
+    let scatter = series.scatter(|r| r.tensile_strength_pa).unwrap();
+    assert!((scatter.mean / mean - 1.0).abs() < 1e-12 && (scatter.std / std - 1.0).abs() < 1e-12);
+    let dir = tempfile::tempdir().unwrap();
+    series.write(dir.path()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["specimens"], 2);
+    assert!((summary["tensile_strength_pa"].as_f64().unwrap() / mean - 1.0).abs() < 1e-12);
+    for seed in [2, 3] {
+        assert!(dir
+            .path()
+            .join(format!("specimen_{seed}/summary.json"))
+            .exists());
+    }
+    assert!(dir.path().join("curves.png").exists());
 }
