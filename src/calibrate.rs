@@ -188,6 +188,13 @@ impl Relationships {
             .map_or(1.0, |r| r.0)
     }
 
+    /// d ln(σc/σt) / d ln(Rt/Rn) between the table's first and last strength rows.
+    pub fn mean_ratio_slope(&self) -> f64 {
+        let (first, last) = (&self.strength[0], &self.strength[self.strength.len() - 1]);
+        let ratio = |r: &StrengthRow| r.compressive_group / r.tensile_group;
+        (ratio(last) / ratio(first)).ln() / (last.rt_over_rn / first.rt_over_rn).ln()
+    }
+
     /// Range of σc/σt over the table.
     pub fn ratio_range(&self) -> (f64, f64) {
         self.strength
@@ -559,6 +566,26 @@ fn relative_errors(a: &MacroProperties, t: &MacroProperties) -> [f64; 4] {
     ]
 }
 
+/// The slope d ln(σc/σt) / d ln(Rt/Rn) to step Rt/Rn along: the secant of the last two runs
+/// once Rt/Rn has moved between them (it also holds what kt/kn's moves did to the ratio, which
+/// the table, made at one kt/kn, does not), if it has the sign of the table's trend; else the
+/// table's local slope; else, beyond the table's ends where that is flat, its mean slope.
+/// `None` when none is steep enough (|slope| > 0.05) to step along.
+fn ratio_slope(runs: &[Iteration], local: f64, mean: f64) -> Option<f64> {
+    let ratio = |i: &Iteration| i.achieved.compressive_strength_pa / i.achieved.tensile_strength_pa;
+    let secant = match runs {
+        [.., a, b] if ((b.rt / b.rn) / (a.rt / a.rn)).ln().abs() > 0.01 => {
+            Some((ratio(b) / ratio(a)).ln() / ((b.rt / b.rn) / (a.rt / a.rn)).ln())
+        }
+        _ => None,
+    };
+    let steep = |s: f64| s.abs() > 0.05;
+    secant
+        .filter(|&s| steep(s) && s.signum() == mean.signum())
+        .or_else(|| Some(local).filter(|&s| steep(s)))
+        .or_else(|| Some(mean).filter(|&s| steep(s)))
+}
+
 /// Finds kn, kt, Rn, Rt for `base`'s packing that give the target properties: first from the
 /// relationships, then corrected after each verification run (E ∝ kn at fixed kt/kn; ν through
 /// the table's slope dν/d(kt/kn); the strengths ∝ Rn at fixed Rt/Rn). Returns the calibrated
@@ -575,6 +602,12 @@ pub fn calibrate(
         return Err(AppError(format!(
             "the relationships table is {:?} but the material is {:?}; use the table of the same dimension",
             table.dimension, dim
+        )));
+    }
+    if (table.bond_gap - base.bond_gap.0).abs() > 1e-9 {
+        return Err(AppError(format!(
+            "the relationships table was made with bond_gap {} but the material has bond_gap {}: the relationships depend on the bond network; make a table for this material with `rockcut sweep` or pick one of the same bond gap",
+            table.bond_gap, base.bond_gap.0
         )));
     }
     let t = request.target;
@@ -698,9 +731,10 @@ pub fn calibrate(
                 let (c, t) = table.strength_groups_at(q);
                 c / t
             };
-            let slope = (ratio_of(rt_over_rn * 1.1).ln() - ratio_of(rt_over_rn / 1.1).ln())
+            let local = (ratio_of(rt_over_rn * 1.1).ln() - ratio_of(rt_over_rn / 1.1).ln())
                 / (2.0 * 1.1f64.ln());
-            if slope.abs() > 0.05 {
+            let slope = ratio_slope(&iterations, local, table.mean_ratio_slope());
+            if let Some(slope) = slope {
                 let step = (compressive / tensile).ln() / slope;
                 let (c0, t0) = table.strength_groups_at(rt_over_rn);
                 rt_over_rn *= step.clamp(-1.0, 1.0).exp();
@@ -808,13 +842,21 @@ pub fn parse_targets(text: &str) -> Result<MacroProperties, AppError> {
     })
 }
 
-/// A base material for `rockcut calibrate` without `--base`: sandstone-like density, friction
-/// 0.5, local damping 0.7, and laboratory specimens 48 (2D) or 24 (3D) mean radii wide.
-pub fn default_base(dim: Dimension, r_min: f64, r_max: f64, seed: u64) -> RockMaterial {
+/// The material `calibrate` starts from without `--base`: density 2650 kg/m³, μ = 0.5, local
+/// damping 0.7, the table's bond gap, three specimens of each test, 48 mean radii wide in 2D;
+/// in 3D UCS cylinders 24 and Brazilian cylinders 29 mean radii across (a 3D Brazilian cylinder
+/// 24 radii across, five particles thick, splits at a lower and more scattered load).
+pub fn default_base(
+    dim: Dimension,
+    r_min: f64,
+    r_max: f64,
+    seed: u64,
+    bond_gap: f64,
+) -> RockMaterial {
     let r = 0.5 * (r_min + r_max);
-    let width = match dim {
-        Dimension::D2 => 48.0 * r,
-        Dimension::D3 => 24.0 * r,
+    let (width, diameter) = match dim {
+        Dimension::D2 => (48.0 * r, 48.0 * r),
+        Dimension::D3 => (24.0 * r, 28.8 * r),
     };
     RockMaterial {
         name: "calibrated".into(),
@@ -826,11 +868,11 @@ pub fn default_base(dim: Dimension, r_min: f64, r_max: f64, seed: u64) -> RockMa
             seed,
             solid_fraction: None,
         }),
-        bond_gap: NonNegative(0.05),
+        bond_gap: NonNegative(bond_gap),
         damping: crate::scene::default_damping(),
         lab: crate::material_file::LabSpec {
             ucs_width: width,
-            brazilian_diameter: width,
+            brazilian_diameter: diameter,
             specimens: 3,
             ..Default::default()
         },

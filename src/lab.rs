@@ -268,7 +268,7 @@ fn lab_scene(material: &RockMaterial, test: LabTest, spec: &Specimen) -> Scene {
             material: "rock".into(),
             shape: ShapeSpec(spec.region),
             packing: material.packing,
-            bond_gap: material.bond_gap,
+            bond_gap: Some(material.bond_gap),
         }],
         walls: vec![platen("bottom", 0.0, 1.0), platen("top", spec.height, -1.0)],
         tools: Vec::new(),

@@ -114,9 +114,12 @@ pub fn run_lab_series(
         }
         let mut o = opts.clone();
         if n > 1 {
-            o.recording = opts.recording.as_ref().map(|r| {
-                specimen_folder(r.parent().unwrap_or(Path::new(".")), seed).join("recording.rrd")
-            });
+            if let Some(r) = &opts.recording {
+                let folder = specimen_folder(r.parent().unwrap_or(Path::new(".")), seed);
+                std::fs::create_dir_all(&folder)
+                    .map_err(|e| AppError(format!("{}: cannot create: {e}", folder.display())))?;
+                o.recording = Some(folder.join("recording.rrd"));
+            }
             if opts.progress {
                 eprintln!("specimen {} of {n} (seed {seed})", k + 1);
             }

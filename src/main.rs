@@ -123,8 +123,8 @@ enum Command {
         #[arg(long)]
         target: String,
         /// Material file whose density, friction, damping, bond gap and laboratory specimens
-        /// are kept [default: density 2650 kg/m³, friction 0.5, specimens 48 (2D) or 24 (3D)
-        /// mean radii wide].
+        /// are kept [default: density 2650 kg/m³, friction 0.5, the table's bond gap, three
+        /// specimens 48 (2D) or 24–29 (3D) mean radii wide].
         #[arg(long)]
         base: Option<PathBuf>,
         /// Relationships table [default: assets/relationships_2d.json or _3d.json].
@@ -408,6 +408,8 @@ fn main() -> ExitCode {
             };
             let (r_min, r_max) = parse_radii(&radii)?;
             let target = calibrate::parse_targets(&target)?;
+            let table_path = table.unwrap_or_else(|| default_table(dim));
+            let table = calibrate::Relationships::load(&table_path)?;
             let mut base = match &base {
                 Some(path) => {
                     let file = MaterialFile::load(path)?;
@@ -421,7 +423,7 @@ fn main() -> ExitCode {
                     }
                     file.material
                 }
-                None => calibrate::default_base(dim, r_min, r_max, seed),
+                None => calibrate::default_base(dim, r_min, r_max, seed, table.bond_gap),
             };
             LabOverrides {
                 radii: Some((r_min, r_max)),
@@ -430,8 +432,6 @@ fn main() -> ExitCode {
                 ..Default::default()
             }
             .apply(&mut base, LabTest::Ucs)?;
-            let table_path = table.unwrap_or_else(|| default_table(dim));
-            let table = calibrate::Relationships::load(&table_path)?;
             let out = out.unwrap_or_else(|| {
                 PathBuf::from("runs").join(match dim {
                     Dimension::D2 => "calibrated_2d.ron",

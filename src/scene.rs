@@ -142,9 +142,17 @@ pub struct SpecimenSpec {
     pub shape: ShapeSpec,
     pub packing: PackingSpec,
     /// Bond gap tolerance: pairs whose surface gap is at most this fraction of their mean
-    /// radius are bonded.
-    #[serde(default = "default_bond_gap")]
-    pub bond_gap: NonNegative,
+    /// radius are bonded. Unset: the material file's (its micro parameters hold for it), else
+    /// [`default_bond_gap`].
+    #[serde(default)]
+    pub bond_gap: Option<NonNegative>,
+}
+
+impl SpecimenSpec {
+    /// The bond gap tolerance this specimen is bonded with.
+    pub fn bond_gap(&self) -> f64 {
+        self.bond_gap.unwrap_or_else(default_bond_gap).0
+    }
 }
 
 pub fn default_bond_gap() -> NonNegative {
@@ -528,14 +536,24 @@ impl SceneFile {
                 )));
             }
             let (r_min, r_max) = material.radius_range();
-            for (k, sp) in self.scene.specimens.iter().enumerate() {
+            let gap = material.material.bond_gap;
+            for (k, sp) in self.scene.specimens.iter_mut().enumerate() {
+                if sp.material != name {
+                    continue;
+                }
                 let (a, b) = crate::material_file::radius_range(&sp.packing.0);
-                if sp.material == name
-                    && ((a / r_min - 1.0).abs() > 0.1 || (b / r_max - 1.0).abs() > 0.1)
-                {
+                if (a / r_min - 1.0).abs() > 0.1 || (b / r_max - 1.0).abs() > 0.1 {
                     self.warnings.push(format!(
                         "specimen {k} packs radii {a:e}–{b:e} m, but material \"{name}\" ({relative}) holds for {r_min:e}–{r_max:e} m; scale its parameters (scenes/materials/README.md) or recalibrate with `rockcut calibrate --radii {a:e}..{b:e}`"
                     ));
+                }
+                match sp.bond_gap {
+                    None => sp.bond_gap = Some(gap),
+                    Some(g) if (g.0 - gap.0).abs() > 1e-12 => self.warnings.push(format!(
+                        "specimen {k} is bonded with bond_gap {}, but material \"{name}\" ({relative}) was calibrated with bond_gap {}: its macro properties hold for that bond network only; leave bond_gap out to use the material's",
+                        g.0, gap.0
+                    )),
+                    Some(_) => {}
                 }
             }
             self.scene.materials.insert(name, material.material.micro);

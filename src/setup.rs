@@ -280,7 +280,7 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
     let mut ranges = Vec::new();
     let mut packings = Vec::new();
     for (k, sp) in scene.specimens.iter().enumerate() {
-        let packing = pack(dim, &sp.shape.0, &sp.packing.0, sp.bond_gap.0);
+        let packing = pack(dim, &sp.shape.0, &sp.packing.0, sp.bond_gap());
         if packing.positions.is_empty() {
             return Err(file.error_at(
                 "packing",
@@ -296,7 +296,7 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
         material_ids.extend(std::iter::repeat_n(id, packing.positions.len()));
         positions.extend(packing.positions);
         radii.extend(packing.radii);
-        ranges.push((start..positions.len(), sp.bond_gap.0));
+        ranges.push((start..positions.len(), sp.bond_gap()));
         packings.push(packing.stats);
     }
     let particles = Particles::new(dim, positions, radii, material_ids, &materials.list);

@@ -315,3 +315,41 @@ fn every_shipped_scene_and_material_file_reads() {
         }
     }
 }
+
+/// A specimen of a filed material is bonded with the material's bond gap (its micro parameters
+/// hold for that bond network); a scene that sets another one is warned.
+#[test]
+fn a_specimen_takes_its_material_files_bond_gap_unless_it_sets_one() {
+    let gapped = MATERIAL_2D.replace("seed: 1))", "seed: 1), bond_gap: 1.0)");
+    let load = |packing_line: &str| {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("rock.ron"), &gapped).unwrap();
+        let scene = GOOD
+            .replacen(
+                "materials: {",
+                "material_files: { \"filed\": \"rock.ron\" },\n    materials: {",
+                1,
+            )
+            .replacen("material: \"sandstone\"", "material: \"filed\"", 1)
+            .replacen(
+                "packing: Random(r_min: 0.25e-3, r_max: 0.375e-3, seed: 1),",
+                packing_line,
+                1,
+            );
+        let path = dir.path().join("scene.ron");
+        std::fs::write(&path, &scene).unwrap();
+        SceneFile::load(&path).unwrap()
+    };
+    let radii = "packing: Random(r_min: 1.0e-3, r_max: 1.5e-3, seed: 1),";
+    let file = load(radii);
+    assert_eq!(file.scene.specimens[0].bond_gap(), 1.0);
+    assert!(file.warnings.is_empty(), "{:?}", file.warnings);
+    let file = load(&format!("{radii} bond_gap: 0.05,"));
+    assert_eq!(file.scene.specimens[0].bond_gap(), 0.05);
+    assert_eq!(file.warnings.len(), 1, "{:?}", file.warnings);
+    assert!(
+        file.warnings[0].contains("bond_gap 0.05") && file.warnings[0].contains("bond_gap 1"),
+        "{}",
+        file.warnings[0]
+    );
+}
