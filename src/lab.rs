@@ -26,7 +26,7 @@ use rockcut_systems::particles::Particles;
 use rockcut_systems::Simulation;
 
 use crate::material_file::{MaterialFile, RockMaterial};
-use crate::output::write_atomic;
+use crate::output::write_files_into;
 use crate::plot::{LinePlot, Series};
 use crate::rerun_log::{attach_logger, close_stream, open_stream};
 use crate::run::{AppError, Progress, RerunMode};
@@ -686,28 +686,19 @@ impl LabResult {
 
     /// Writes `summary.json`, `curve.csv` and `curve.png` into `out`, each atomically.
     pub fn write(&self, out: &Path) -> Result<(), AppError> {
-        std::fs::create_dir_all(out).map_err(|e| {
-            AppError(format!(
-                "{}: cannot create the output folder: {e}",
-                out.display()
-            ))
-        })?;
-        let files: [(&str, Vec<u8>); 3] = [
-            ("curve.csv", self.curve_csv().into_bytes()),
-            ("curve.png", self.plot().png()),
-            (
-                "summary.json",
-                serde_json::to_string_pretty(self)
-                    .expect("summary serialises")
-                    .into_bytes(),
-            ),
-        ];
-        for (name, bytes) in files {
-            let path = out.join(name);
-            write_atomic(&path, &bytes)
-                .map_err(|e| AppError(format!("{}: cannot write: {e}", path.display())))?;
-        }
-        Ok(())
+        write_files_into(
+            out,
+            &[
+                ("curve.csv", self.curve_csv().into_bytes()),
+                ("curve.png", self.plot().png()),
+                (
+                    "summary.json",
+                    serde_json::to_string_pretty(self)
+                        .expect("summary serialises")
+                        .into_bytes(),
+                ),
+            ],
+        )
     }
 }
 

@@ -15,7 +15,7 @@ use rockcut_systems::params::Dimension;
 
 use crate::lab::{run_lab, CurvePoint, LabOptions, LabResult, LabTest};
 use crate::material_file::{MaterialFile, RockMaterial};
-use crate::output::write_atomic;
+use crate::output::write_files_into;
 use crate::plot::{LinePlot, Series};
 use crate::run::AppError;
 
@@ -272,21 +272,18 @@ impl LabSeries {
             scatter,
             specimen_folders: folders,
         };
-        let files: [(&str, Vec<u8>); 2] = [
-            ("curves.png", self.plot().png()),
-            (
-                "summary.json",
-                serde_json::to_string_pretty(&summary)
-                    .expect("summary serialises")
-                    .into_bytes(),
-            ),
-        ];
-        for (name, bytes) in files {
-            let path = out.join(name);
-            write_atomic(&path, &bytes)
-                .map_err(|e| AppError(format!("{}: cannot write: {e}", path.display())))?;
-        }
-        Ok(())
+        write_files_into(
+            out,
+            &[
+                ("curves.png", self.plot().png()),
+                (
+                    "summary.json",
+                    serde_json::to_string_pretty(&summary)
+                        .expect("summary serialises")
+                        .into_bytes(),
+                ),
+            ],
+        )
     }
 
     /// A few lines for the terminal: each specimen, then the mean ± standard deviation.

@@ -17,6 +17,24 @@ use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
 
 use crate::setup::ToolFrame;
 
+/// Creates `out` and writes each `(file name, contents)` into it with [`write_atomic`]; errors
+/// name the file.
+pub fn write_files_into(out: &Path, files: &[(&str, Vec<u8>)]) -> Result<(), crate::run::AppError> {
+    use crate::run::AppError;
+    std::fs::create_dir_all(out).map_err(|e| {
+        AppError(format!(
+            "{}: cannot create the output folder: {e}",
+            out.display()
+        ))
+    })?;
+    for (name, bytes) in files {
+        let path = out.join(name);
+        write_atomic(&path, bytes)
+            .map_err(|e| AppError(format!("{}: cannot write: {e}", path.display())))?;
+    }
+    Ok(())
+}
+
 /// Writes `contents` to `path` through a temporary file in the same folder and a rename, so that
 /// a reader (or a crash) never sees a half-written file.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
