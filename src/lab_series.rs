@@ -65,13 +65,21 @@ pub struct LabSeries {
 fn specimen_materials(material: &RockMaterial) -> Result<Vec<(u64, RockMaterial)>, String> {
     let n = material.lab.specimens;
     match material.packing.0 {
-        PackingKind::Random { seed, .. } => Ok((0..n as u64)
-            .map(|k| {
+        PackingKind::Random {
+            r_min,
+            r_max,
+            seed,
+            solid_fraction,
+        } => Ok((seed..seed + n as u64)
+            .map(|s| {
                 let mut m = material.clone();
-                if let PackingKind::Random { seed: s, .. } = &mut m.packing.0 {
-                    *s = seed + k;
-                }
-                (seed + k, m)
+                m.packing.0 = PackingKind::Random {
+                    r_min,
+                    r_max,
+                    seed: s,
+                    solid_fraction,
+                };
+                (s, m)
             })
             .collect()),
         PackingKind::Regular { .. } if n == 1 => Ok(vec![(0, material.clone())]),
