@@ -5,9 +5,11 @@
 //! - UCS: a 2:1 prism (2D) or cylinder (3D). The axial strain is measured on the specimen by two
 //!   gauge layers at 1/4 and 3/4 of its height, the lateral strain by the particles on its sides
 //!   in the middle half (so the platen contacts' compliance is not in E or ν). E is the
-//!   least-squares slope of stress against axial strain between 10 % and 50 % of the peak stress on
-//!   the loading branch; ν the slope of lateral against axial strain over the same points; σc the
-//!   peak axial stress.
+//!   least-squares slope of stress against axial strain over the linear part of the loading
+//!   branch: from 10 % of the peak stress to 50 % of it or to the first broken bond, whichever
+//!   comes first (a side particle breaking loose moves the side gauge by a fraction of a radius,
+//!   which is not the specimen's elastic strain); ν the slope of lateral against axial strain over
+//!   the same points; σc the peak axial stress.
 //! - Brazilian: a disc (2D) or a cylinder lying on its side (3D), σt = 2F/(πDt) with F the peak
 //!   platen force until the disc splits (its second-largest bonded piece holds a fifth of the
 //!   particles) and t the thickness (1 m in 2D).
@@ -114,6 +116,8 @@ pub struct LabResult {
     pub platen_strain_at_peak: f64,
     /// UCS: gauge strain at the peak.
     pub axial_strain_at_peak: Option<f64>,
+    /// Stress at which the first bond broke (Pa; crack initiation), if one did before the peak.
+    pub damage_onset_stress_pa: Option<f64>,
     /// Stress window of the E and ν fit, as fractions of the peak.
     pub fit_window: [f64; 2],
     pub fit_points: usize,
@@ -132,6 +136,13 @@ const PLATEAU_STRAIN: f64 = 0.005;
 /// A specimen has split when its second-largest piece (particles held by intact bonds) holds at
 /// least this fraction of its particles.
 const SPLIT_FRACTION: f64 = 0.2;
+
+/// The E and ν fit runs from `FIT_FROM` of the peak stress to `FIT_TO` of it or to the first
+/// broken bond, whichever comes first; if damage begins so early that the window holds fewer
+/// than `MIN_FIT_POINTS` samples, it runs to `FIT_TO` regardless (the reported window says so).
+const FIT_FROM: f64 = 0.1;
+const FIT_TO: f64 = 0.5;
+const MIN_FIT_POINTS: usize = 20;
 
 fn split(sim: &Simulation) -> bool {
     let clusters = Clusters::of(sim.particles().len(), sim.bonds());
@@ -536,14 +547,27 @@ pub fn run_lab(
     progress.finish();
     let wall_seconds = started.elapsed().as_secs_f64();
     let steps = sim.clock().step;
-    let fit_window = [0.1, 0.5];
-    let loading: Vec<&CurvePoint> = curve
-        .iter()
-        .take_while(|c| c.time_s <= peak.time_s)
-        .filter(|c| {
-            c.force_n >= fit_window[0] * peak.force_n && c.force_n <= fit_window[1] * peak.force_n
-        })
+    let loading_branch = || curve.iter().take_while(|c| c.time_s <= peak.time_s);
+    let damage_onset = loading_branch()
+        .find(|c| c.bonds_broken > 0)
+        .map(|c| c.stress_pa);
+    let in_window = |c: &&CurvePoint| {
+        c.stress_pa >= FIT_FROM * peak.stress_pa && c.stress_pa <= FIT_TO * peak.stress_pa
+    };
+    let mut loading: Vec<&CurvePoint> = loading_branch()
+        .take_while(|c| c.bonds_broken == 0)
+        .filter(in_window)
         .collect();
+    if loading.len() < MIN_FIT_POINTS {
+        loading = loading_branch().filter(in_window).collect();
+    }
+    let fit_window = [
+        FIT_FROM,
+        loading
+            .iter()
+            .map(|c| c.stress_pa / peak.stress_pa)
+            .fold(FIT_FROM, f64::max),
+    ];
     let (young, poisson) = match test {
         LabTest::Ucs => {
             let stress: Vec<_> = loading
@@ -598,6 +622,7 @@ pub fn run_lab(
         peak_force_n: peak.force_n,
         platen_strain_at_peak: peak.platen_strain,
         axial_strain_at_peak: (test == LabTest::Ucs).then_some(peak.axial_strain),
+        damage_onset_stress_pa: damage_onset,
         fit_window,
         fit_points: loading.len(),
         curve,
@@ -817,11 +842,14 @@ impl LabResult {
         };
         match self.test {
             LabTest::Ucs => s.push_str(&format!(
-                "  E = {}   nu = {}   sigma_c = {}   (peak at {:.3} % gauge strain)",
+                "  E = {}   nu = {}   sigma_c = {}   (peak at {:.3} % gauge strain; first bond broke at {}; E and nu fitted over {:.0}-{:.0} % of the peak)",
                 opt(self.young_modulus_pa, 1e9, "GPa"),
                 opt(self.poisson_ratio, 1.0, ""),
                 opt(self.peak_stress_pa, 1e6, "MPa"),
-                100.0 * self.axial_strain_at_peak.unwrap_or(f64::NAN)
+                100.0 * self.axial_strain_at_peak.unwrap_or(f64::NAN),
+                opt(self.damage_onset_stress_pa, 1e6, "MPa"),
+                100.0 * self.fit_window[0],
+                100.0 * self.fit_window[1],
             )),
             LabTest::Brazilian => s.push_str(&format!(
                 "  sigma_t = 2F/(pi D t) = {}   (peak force {:.4e} N)",

@@ -73,6 +73,60 @@ fn ucs_of_a_hexagonal_lattice_matches_the_analytic_elastic_constants() {
     }
 }
 
+/// E and ν come from the linear part of the curve, before the first bond breaks: there the
+/// specimen is the same as one whose bonds cannot break, so both give the same E and ν. This
+/// dense (bond gap 1.0), shear-strong specimen starts cracking at a quarter of its peak, and a
+/// fit up to half the peak would give ν ≈ 0.42 for its elastic 0.21.
+#[test]
+fn e_and_nu_are_fitted_before_the_first_bond_breaks() {
+    let ucs = |rn: f64, max_platen_strain: f64| {
+        let text = format!(
+            "RockMaterial(name: \"dense\", dimension: D2,
+               micro: (density: 2650.0, kn: 1.27e10, kt: 4.0e9, rn: {rn:e}, rt: {:e}, friction: 0.5),
+               packing: Random(r_min: 1.0e-3, r_max: 1.5e-3, seed: 3), bond_gap: 1.0,
+               lab: (ucs_width: 0.03, strain_rate: 0.125))",
+            5.0 * rn
+        );
+        let file = MaterialFile::parse(Path::new("dense.ron"), text).unwrap();
+        let opts = LabOptions {
+            max_platen_strain,
+            ..LabOptions::default()
+        };
+        run_lab(&file, LabTest::Ucs, &opts, &AtomicBool::new(false)).unwrap()
+    };
+    let breakable = ucs(3.0e4, LabOptions::default().max_platen_strain);
+    let elastic = ucs(1e12, 5e-4);
+    assert_eq!(elastic.bonds_broken, 0);
+    let peak = breakable.peak_stress_pa.unwrap();
+    let onset = breakable.damage_onset_stress_pa.unwrap();
+    assert!(
+        onset < 0.5 * peak && breakable.fit_window[1] < 0.5,
+        "first bond broke at {onset:.4e} Pa of a {peak:.4e} Pa peak; fit window {:?}",
+        breakable.fit_window
+    );
+    assert!(
+        breakable.fit_points >= 20,
+        "{} points",
+        breakable.fit_points
+    );
+    let (e_b, e_u) = (
+        breakable.young_modulus_pa.unwrap(),
+        elastic.young_modulus_pa.unwrap(),
+    );
+    let (nu_b, nu_u) = (
+        breakable.poisson_ratio.unwrap(),
+        elastic.poisson_ratio.unwrap(),
+    );
+    assert!(
+        (e_b / e_u - 1.0).abs() < 0.005,
+        "E {e_b:.4e} against {e_u:.4e}"
+    );
+    assert!(
+        (nu_b - nu_u).abs() < 0.005,
+        "nu {nu_b:.4} against {nu_u:.4}"
+    );
+}
+
 #[test]
 fn brazilian_strength_is_two_f_over_pi_d_t_and_the_disc_splits_along_the_loaded_diameter() {
     // A known case: 10 kN on a 50 mm disc 25 mm thick.
