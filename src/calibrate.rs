@@ -12,7 +12,7 @@
 //! 2D: kn, kt unchanged, Rn, Rt ∝ r̄; 3D: kn, kt ∝ r̄, Rn, Rt ∝ r̄².
 
 use std::path::Path;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::{Deserialize, Serialize};
 
@@ -664,7 +664,21 @@ pub fn calibrate(
     let mut converged = false;
     for k in 0..request.max_iterations {
         let m = with_micro(base, kn, kt_over_kn * kn, rn, rt_over_rn * rn);
-        let measured = measure(&m, stop)?;
+        let measured = match measure(&m, stop) {
+            Ok(measured) => measured,
+            // Ctrl-C: the finished runs are kept and the best of them written.
+            Err(_) if stop.load(Ordering::Relaxed) && !iterations.is_empty() => {
+                let note = format!(
+                    "interrupted during run {}: the best of the {} finished runs is written",
+                    k + 1,
+                    iterations.len()
+                );
+                report(&format!("note: {note}"));
+                notes.push(note);
+                break;
+            }
+            Err(e) => return Err(e),
+        };
         let achieved = measured.mean;
         let errors = relative_errors(&achieved, &t);
         report(&format!(

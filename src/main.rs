@@ -457,7 +457,10 @@ fn main() -> ExitCode {
                 tolerance,
                 max_iterations: iterations,
             };
-            let stop = AtomicBool::new(false);
+            // Ctrl-C ends the running verification run; the best finished one is written.
+            let stop = Arc::new(AtomicBool::new(false));
+            let flag = stop.clone();
+            let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
             let (material, report) = thread_pool(threads)?.install(|| {
                 calibrate::calibrate(&base, &table, &request, &stop, |line| println!("{line}"))
             })?;

@@ -299,3 +299,37 @@ fn calibration_refuses_a_table_of_another_bond_gap() {
         err.0
     );
 }
+
+/// Ctrl-C during a calibration ends the running verification run; the finished runs are kept
+/// and the best of them returned, with a note, instead of losing them all.
+#[test]
+fn an_interrupted_calibration_keeps_its_finished_runs() {
+    let table = Relationships::load(Path::new("assets/relationships_2d_gap0.05.json")).unwrap();
+    let base = small_material(1.0, 0.0, 1.0, 1.0, 0.125).material;
+    let request = CalibrationRequest {
+        target: rockcut::material_file::MacroProperties {
+            young_modulus_pa: 18.69e9,
+            poisson_ratio: 0.23,
+            compressive_strength_pa: 127.8e6,
+            tensile_strength_pa: 12.3e6,
+        },
+        rt_over_rn: None,
+        priority: StrengthPriority::Tensile,
+        tolerance: 1e-6,
+        max_iterations: 3,
+    };
+    let stop = AtomicBool::new(false);
+    let (material, calibration) = calibrate(&base, &table, &request, &stop, |line| {
+        if line.starts_with("run 1:") {
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    })
+    .unwrap();
+    assert_eq!(calibration.iterations.len(), 1);
+    assert!(!calibration.converged);
+    assert!(calibration
+        .notes
+        .iter()
+        .any(|n| n.contains("interrupted during run 2")));
+    assert_eq!(material.micro.kn.0, calibration.iterations[0].kn);
+}
