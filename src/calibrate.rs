@@ -677,6 +677,11 @@ pub fn calibrate(
                 notes.push(note);
                 break;
             }
+            Err(_) if stop.load(Ordering::Relaxed) => {
+                return Err(AppError(
+                    "calibration interrupted before its first verification run finished; nothing was written".into(),
+                ))
+            }
             Err(e) => return Err(e),
         };
         let achieved = measured.mean;
