@@ -271,14 +271,9 @@ fn a_series_of_specimens_reports_the_mean_and_scatter_of_its_packings() {
     assert!(dir.path().join("curves.png").exists());
 }
 
-/// The relationships hold for one bond network: a table made with another bond gap than the
-/// material's is refused before any run, naming both gaps and the fix.
-#[test]
-fn calibration_refuses_a_table_of_another_bond_gap() {
-    let table = Relationships::load(Path::new("assets/relationships_2d_gap0.05.json")).unwrap();
-    let mut base = small_material(1.0, 0.0, 1.0, 1.0, 0.125).material;
-    base.bond_gap = rockcut::scene::NonNegative(1.0);
-    let request = CalibrationRequest {
+/// A calibration to the paper's sandstone, strength priority tensile, Rt/Rn free.
+fn sandstone_request(tolerance: f64, max_iterations: usize) -> CalibrationRequest {
+    CalibrationRequest {
         target: rockcut::material_file::MacroProperties {
             young_modulus_pa: 18.69e9,
             poisson_ratio: 0.23,
@@ -287,9 +282,19 @@ fn calibration_refuses_a_table_of_another_bond_gap() {
         },
         rt_over_rn: None,
         priority: StrengthPriority::Tensile,
-        tolerance: 0.03,
-        max_iterations: 1,
-    };
+        tolerance,
+        max_iterations,
+    }
+}
+
+/// The relationships hold for one bond network: a table made with another bond gap than the
+/// material's is refused before any run, naming both gaps and the fix.
+#[test]
+fn calibration_refuses_a_table_of_another_bond_gap() {
+    let table = Relationships::load(Path::new("assets/relationships_2d_gap0.05.json")).unwrap();
+    let mut base = small_material(1.0, 0.0, 1.0, 1.0, 0.125).material;
+    base.bond_gap = rockcut::scene::NonNegative(1.0);
+    let request = sandstone_request(0.03, 1);
     let err = calibrate(&base, &table, &request, &AtomicBool::new(false), |_| {}).unwrap_err();
     assert!(
         err.0.contains("bond_gap 0.05")
@@ -306,18 +311,7 @@ fn calibration_refuses_a_table_of_another_bond_gap() {
 fn an_interrupted_calibration_keeps_its_finished_runs() {
     let table = Relationships::load(Path::new("assets/relationships_2d_gap0.05.json")).unwrap();
     let base = small_material(1.0, 0.0, 1.0, 1.0, 0.125).material;
-    let request = CalibrationRequest {
-        target: rockcut::material_file::MacroProperties {
-            young_modulus_pa: 18.69e9,
-            poisson_ratio: 0.23,
-            compressive_strength_pa: 127.8e6,
-            tensile_strength_pa: 12.3e6,
-        },
-        rt_over_rn: None,
-        priority: StrengthPriority::Tensile,
-        tolerance: 1e-6,
-        max_iterations: 3,
-    };
+    let request = sandstone_request(1e-6, 3);
     let stop = AtomicBool::new(false);
     let (material, calibration) = calibrate(&base, &table, &request, &stop, |line| {
         if line.starts_with("run 1:") {
