@@ -384,7 +384,8 @@ impl Default for SweepPlan {
 }
 
 /// Tabulates the relationships for `base`'s packing: E and ν for each kt/kn (bonds too strong to
-/// break), then σc and σt for each Rt/Rn at `base`'s kt/kn. `report` hears of every row.
+/// break), then σc and σt for each Rt/Rn at `base`'s kt/kn. `report` hears of every row. When
+/// `stop` is raised the rows finished so far make the table, if there are two of each kind.
 pub fn sweep(
     base: &RockMaterial,
     plan: &SweepPlan,
@@ -403,6 +404,9 @@ pub fn sweep(
             ..LabOptions::default()
         };
         let ucs = run_lab(&in_memory(m), LabTest::Ucs, &opts, stop)?;
+        if !ucs.completed {
+            break;
+        }
         ucs_packing.get_or_insert(ucs.packing);
         let (Some(e), Some(nu)) = (ucs.young_modulus_pa, ucs.poisson_ratio) else {
             return Err(AppError(format!(
@@ -426,13 +430,16 @@ pub fn sweep(
     let mut strength = Vec::new();
     let mut brazilian_packing = None;
     for &q in &plan.rt_over_rn {
+        if stop.load(Ordering::Relaxed) {
+            break;
+        }
         let m = with_micro(base, kn, base.micro.kt.0, rn, q * rn);
         let file = in_memory(m);
         let opts = LabOptions::default();
         let ucs = run_lab_series(&file, LabTest::Ucs, &opts, stop)?;
         let bt = run_lab_series(&file, LabTest::Brazilian, &opts, stop)?;
         if !(ucs.completed() && bt.completed()) {
-            return Err(AppError("interrupted".into()));
+            break;
         }
         if let Some(first) = bt.specimens.first() {
             brazilian_packing.get_or_insert(first.packing);
@@ -462,6 +469,22 @@ pub fn sweep(
         ));
         strength.push(row);
     }
+    if elastic.len() < 2 || strength.len() < 2 {
+        return Err(AppError(format!(
+            "interrupted after {} of {} elastic and {} of {} strength rows: a table needs two of each, so nothing was written",
+            elastic.len(),
+            plan.kt_over_kn.len(),
+            strength.len(),
+            plan.rt_over_rn.len()
+        )));
+    }
+    if elastic.len() < plan.kt_over_kn.len() || strength.len() < plan.rt_over_rn.len() {
+        report(&format!(
+            "interrupted: the table keeps the {} elastic and {} strength rows finished",
+            elastic.len(),
+            strength.len()
+        ));
+    }
     let (r_min, r_max) = radius_range(&base.packing.0);
     let seed = match base.packing.0 {
         PackingKind::Random { seed, .. } => seed,
@@ -490,8 +513,8 @@ pub fn sweep(
             Dimension::D2 => [l.brazilian_diameter, l.brazilian_diameter, 1.0],
             Dimension::D3 => [l.brazilian_diameter, l.brazilian_diameter, l.brazilian_thickness()],
         },
-        ucs_packing: ucs_packing.expect("at least one elastic row"),
-        brazilian_packing: brazilian_packing.expect("at least one strength row"),
+        ucs_packing: ucs_packing.expect("two elastic rows"),
+        brazilian_packing: brazilian_packing.expect("two strength rows"),
         elastic,
         strength_kt_over_kn: kt_over_kn,
         strength_specimens: base.lab.specimens,

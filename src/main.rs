@@ -272,10 +272,8 @@ fn main() -> ExitCode {
                 eprintln!("warning: {w}");
             }
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&file.scene.name));
-            let stop = Arc::new(AtomicBool::new(false));
-            let flag = stop.clone();
             // Ctrl-C ends the run cleanly: the outputs of the steps done are still written.
-            let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+            let stop = stop_on_ctrl_c();
             let opts = RunOptions {
                 out: out.clone(),
                 steps,
@@ -332,9 +330,7 @@ fn main() -> ExitCode {
                     format!("{test:?}").to_lowercase()
                 ))
             });
-            let stop = Arc::new(AtomicBool::new(false));
-            let flag = stop.clone();
-            let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+            let stop = stop_on_ctrl_c();
             let opts = LabOptions {
                 rerun: mode,
                 recording: Some(out.join("recording.rrd")),
@@ -377,7 +373,8 @@ fn main() -> ExitCode {
             }
             let dim = file.material.dimension;
             let out = out.unwrap_or_else(|| default_table(dim));
-            let stop = AtomicBool::new(false);
+            // Ctrl-C ends the running lab test; the rows finished before it make the table.
+            let stop = stop_on_ctrl_c();
             let table = thread_pool(threads)?.install(|| {
                 calibrate::sweep(&file.material, &plan, &stop, |line| println!("{line}"))
             })?;
@@ -458,9 +455,7 @@ fn main() -> ExitCode {
                 max_iterations: iterations,
             };
             // Ctrl-C ends the running verification run; the best finished one is written.
-            let stop = Arc::new(AtomicBool::new(false));
-            let flag = stop.clone();
-            let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+            let stop = stop_on_ctrl_c();
             let (material, report) = thread_pool(threads)?.install(|| {
                 calibrate::calibrate(&base, &table, &request, &stop, |line| println!("{line}"))
             })?;
@@ -507,4 +502,14 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// A flag that Ctrl-C raises: the running simulation ends at its next step and what it finished
+/// is kept.
+fn stop_on_ctrl_c() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    // A second handler cannot be set; one command sets it once.
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    stop
 }

@@ -3,9 +3,11 @@
 //! parameters.
 
 use std::path::Path;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-use rockcut::calibrate::{calibrate, measure, CalibrationRequest, Relationships, StrengthPriority};
+use rockcut::calibrate::{
+    calibrate, measure, sweep, CalibrationRequest, Relationships, StrengthPriority, SweepPlan,
+};
 use rockcut::lab::{brazilian_tensile_strength, run_lab, LabOptions, LabResult, LabTest};
 use rockcut::lab_series::run_lab_series;
 use rockcut::material_file::MaterialFile;
@@ -315,7 +317,7 @@ fn an_interrupted_calibration_keeps_its_finished_runs() {
     let stop = AtomicBool::new(false);
     let (material, calibration) = calibrate(&base, &table, &request, &stop, |line| {
         if line.starts_with("run 1:") {
-            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+            stop.store(true, Ordering::Relaxed);
         }
     })
     .unwrap();
@@ -326,4 +328,47 @@ fn an_interrupted_calibration_keeps_its_finished_runs() {
         .iter()
         .any(|n| n.contains("interrupted during run 2")));
     assert_eq!(material.micro.kn.0, calibration.iterations[0].kn);
+}
+
+/// Ctrl-C during a sweep ends the running lab test: the rows finished before it make the table
+/// when there are two of each kind, and otherwise the sweep says that nothing was written.
+#[test]
+fn an_interrupted_sweep_keeps_its_finished_rows() {
+    // Small specimens loaded fast: only the bookkeeping is under test.
+    let mut base = small_material(1.6e10, 8.0e9, 6.0e4, 6.0e4, 0.5).material;
+    base.lab.ucs_width = 0.015;
+    base.lab.brazilian_diameter = 0.02;
+    let plan = SweepPlan {
+        kt_over_kn: vec![0.2, 0.5],
+        rt_over_rn: vec![1.0, 2.0, 4.0],
+        ..SweepPlan::default()
+    };
+    let stop = AtomicBool::new(false);
+    let mut strength_rows = 0;
+    let mut lines = Vec::new();
+    let table = sweep(&base, &plan, &stop, |line| {
+        if line.starts_with("Rt/Rn") {
+            strength_rows += 1;
+            if strength_rows == 2 {
+                stop.store(true, Ordering::Relaxed);
+            }
+        }
+        lines.push(line.to_string());
+    })
+    .unwrap();
+    assert_eq!(table.elastic.len(), 2);
+    let kept: Vec<f64> = table.strength.iter().map(|r| r.rt_over_rn).collect();
+    assert_eq!(kept, [1.0, 2.0]);
+    assert!(
+        lines.last().unwrap().starts_with("interrupted"),
+        "{lines:?}"
+    );
+
+    let stop = AtomicBool::new(false);
+    let err = sweep(&base, &plan, &stop, |_| stop.store(true, Ordering::Relaxed)).unwrap_err();
+    assert!(
+        err.0.contains("1 of 2 elastic") && err.0.contains("nothing was written"),
+        "{}",
+        err.0
+    );
 }
