@@ -535,6 +535,8 @@ pub struct CalibrationRequest {
     pub target: MacroProperties,
     /// Rt/Rn: `None` picks it from the table's σc/σt relationship.
     pub rt_over_rn: Option<f64>,
+    /// kt/kn: `None` picks it for the target ν; fixed, ν is measured but not matched.
+    pub kt_over_kn: Option<f64>,
     pub priority: StrengthPriority,
     /// Relative tolerance of every target.
     pub tolerance: f64,
@@ -637,7 +639,8 @@ pub fn calibrate(
     let r = mean_radius(&base.packing.0);
     let mut notes = Vec::new();
     let (nu_lo, nu_hi) = table.poisson_range();
-    if !(nu_lo..=nu_hi).contains(&t.poisson_ratio) {
+    let nu_matched = request.kt_over_kn.is_none();
+    if nu_matched && !(nu_lo..=nu_hi).contains(&t.poisson_ratio) {
         notes.push(format!(
             "nu = {} lies outside {:.3}..{:.3}, what kt/kn = {}..{} give for this packing; kt/kn is taken at the nearer end",
             t.poisson_ratio,
@@ -647,7 +650,15 @@ pub fn calibrate(
             table.elastic[table.elastic.len() - 1].kt_over_kn
         ));
     }
-    let mut kt_over_kn = table.kt_over_kn_for(t.poisson_ratio);
+    if let Some(q) = request.kt_over_kn {
+        notes.push(format!(
+            "kt/kn is fixed at {q}: nu follows from it (the table gives {:.3}) and is not matched",
+            table.poisson_at(q)
+        ));
+    }
+    let mut kt_over_kn = request
+        .kt_over_kn
+        .unwrap_or_else(|| table.kt_over_kn_for(t.poisson_ratio));
     let mut kn = kn_for(
         dim,
         t.young_modulus_pa,
@@ -736,7 +747,8 @@ pub fn calibrate(
             (false, true) => matched(errors[3]),
             (false, false) => matched(errors[2]),
         };
-        let nu_ok = matched(errors[1]) || !(nu_lo..=nu_hi).contains(&t.poisson_ratio);
+        let nu_ok =
+            !nu_matched || matched(errors[1]) || !(nu_lo..=nu_hi).contains(&t.poisson_ratio);
         if matched(errors[0]) && nu_ok && strengths_ok {
             converged = true;
             break;
@@ -746,7 +758,7 @@ pub fn calibrate(
         let dnu = (table.poisson_at(kt_over_kn + h) - table.poisson_at((kt_over_kn - h).max(0.0)))
             / (kt_over_kn + h - (kt_over_kn - h).max(0.0));
         let old_group = table.modulus_group_at(kt_over_kn);
-        if dnu < 0.0 {
+        if nu_matched && dnu < 0.0 {
             let (lo, hi) = (
                 table.elastic[0].kt_over_kn,
                 table.elastic[table.elastic.len() - 1].kt_over_kn,
@@ -789,10 +801,13 @@ pub fn calibrate(
     let best = *iterations
         .iter()
         .min_by(|a, b| {
+            // The largest miss among the matched properties (ν is not one at fixed kt/kn).
             let score = |i: &Iteration| {
                 relative_errors(&i.achieved, &t)
                     .iter()
-                    .fold(0.0f64, |m, e| m.max(e.abs()))
+                    .enumerate()
+                    .filter(|&(k, _)| nu_matched || k != 1)
+                    .fold(0.0f64, |m, (_, e)| m.max(e.abs()))
             };
             score(a).total_cmp(&score(b))
         })

@@ -139,6 +139,10 @@ enum Command {
         /// Fix Rt/Rn instead of choosing it from the σc/σt relationship.
         #[arg(long)]
         rt_over_rn: Option<f64>,
+        /// Fix kt/kn instead of choosing it for the target ν (ν then follows and is reported):
+        /// for when ν and σc/σt cannot both be met and the strengths matter more.
+        #[arg(long)]
+        kt_over_kn: Option<f64>,
         /// The strength to match when σc/σt is out of the packing's reach.
         #[arg(long, value_enum, default_value = "tensile")]
         priority: Priority,
@@ -391,6 +395,7 @@ fn main() -> ExitCode {
             out,
             name,
             rt_over_rn,
+            kt_over_kn,
             priority,
             tolerance,
             iterations,
@@ -444,9 +449,18 @@ fn main() -> ExitCode {
                     "--tolerance must lie in (0, 1) and --iterations be at least 1".into(),
                 ));
             }
+            for (flag, value) in [("--rt-over-rn", rt_over_rn), ("--kt-over-kn", kt_over_kn)] {
+                if value.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
+                    return Err(AppError(format!(
+                        "{flag} {}: give a positive ratio, e.g. {flag} 0.15",
+                        value.unwrap_or_default()
+                    )));
+                }
+            }
             let request = calibrate::CalibrationRequest {
                 target,
                 rt_over_rn,
+                kt_over_kn,
                 priority: match priority {
                     Priority::Tensile => calibrate::StrengthPriority::Tensile,
                     Priority::Compressive => calibrate::StrengthPriority::Compressive,

@@ -220,6 +220,7 @@ fn calibration_recovers_the_micro_parameters_of_measured_properties() {
     let request = CalibrationRequest {
         target,
         rt_over_rn: Some(1.0),
+        kt_over_kn: None,
         priority: StrengthPriority::Tensile,
         tolerance: 0.01,
         max_iterations: 6,
@@ -283,6 +284,7 @@ fn sandstone_request(tolerance: f64, max_iterations: usize) -> CalibrationReques
             tensile_strength_pa: 12.3e6,
         },
         rt_over_rn: None,
+        kt_over_kn: None,
         priority: StrengthPriority::Tensile,
         tolerance,
         max_iterations,
@@ -371,4 +373,27 @@ fn an_interrupted_sweep_keeps_its_finished_rows() {
         "{}",
         err.0
     );
+}
+
+/// With kt/kn fixed, every verification run keeps it, however far ν is from its target: ν is
+/// measured and reported but not matched, and the calibration says so.
+#[test]
+fn a_calibration_with_fixed_kt_over_kn_keeps_it_and_leaves_nu_unmatched() {
+    let table = Relationships::load(Path::new("assets/relationships_2d_gap0.05.json")).unwrap();
+    // Loaded fast: only what the calibration does with kt/kn is under test.
+    let base = small_material(1.0, 0.0, 1.0, 1.0, 0.5).material;
+    let mut request = sandstone_request(1e-6, 2);
+    request.target.poisson_ratio = 0.05;
+    request.kt_over_kn = Some(0.3);
+    let stop = AtomicBool::new(false);
+    let (_, calibration) = calibrate(&base, &table, &request, &stop, |_| {}).unwrap();
+    assert_eq!(calibration.iterations.len(), 2);
+    for run in &calibration.iterations {
+        assert!((run.kt / run.kn - 0.3).abs() < 1e-12, "{run:?}");
+        assert!(run.achieved.poisson_ratio > 0.1, "{run:?}");
+    }
+    assert!(calibration
+        .notes
+        .iter()
+        .any(|n| n.contains("kt/kn is fixed at 0.3")));
 }
