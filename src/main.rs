@@ -449,10 +449,13 @@ fn main() -> ExitCode {
                     "--tolerance must lie in (0, 1) and --iterations be at least 1".into(),
                 ));
             }
-            for (flag, value) in [("--rt-over-rn", rt_over_rn), ("--kt-over-kn", kt_over_kn)] {
+            for (flag, value, example) in [
+                ("--rt-over-rn", rt_over_rn, 4.0),
+                ("--kt-over-kn", kt_over_kn, 0.15),
+            ] {
                 if value.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
                     return Err(AppError(format!(
-                        "{flag} {}: give a positive ratio, e.g. {flag} 0.15",
+                        "{flag} {}: give a positive ratio, e.g. {flag} {example}",
                         value.unwrap_or_default()
                     )));
                 }
