@@ -522,11 +522,14 @@ pub fn sweep(
     })
 }
 
-/// Which strength to match when σc/σt lies outside what the packing can give.
+/// Which strength to match when σc/σt lies outside what the packing can give (or Rt/Rn is
+/// fixed).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum StrengthPriority {
     Tensile,
     Compressive,
+    /// Their geometric mean: both miss, by about half the ratio's miss each.
+    Balanced,
 }
 
 /// What `rockcut calibrate` is asked for.
@@ -670,12 +673,14 @@ pub fn calibrate(
     let reachable = (q_lo * 0.97..=q_hi * 1.03).contains(&ratio);
     if !reachable && request.rt_over_rn.is_none() {
         notes.push(format!(
-            "sigma_c/sigma_t = {ratio:.2} lies outside {q_lo:.2}..{q_hi:.2}, what Rt/Rn = {}..{} give for this packing: both strengths cannot be met with this bond model; {} strength is matched",
+            "sigma_c/sigma_t = {ratio:.2} lies outside {q_lo:.2}..{q_hi:.2}, what Rt/Rn = {}..{} give for this packing: both strengths cannot be met with this bond model; {}",
             table.strength[0].rt_over_rn,
             table.strength[table.strength.len() - 1].rt_over_rn,
             match request.priority {
-                StrengthPriority::Tensile => "the tensile",
-                StrengthPriority::Compressive => "the compressive",
+                StrengthPriority::Tensile => "the tensile strength is matched",
+                StrengthPriority::Compressive => "the compressive strength is matched",
+                StrengthPriority::Balanced =>
+                    "their geometric mean is matched, each missing by about half the ratio's miss",
             }
         ));
     }
@@ -683,13 +688,22 @@ pub fn calibrate(
         .rt_over_rn
         .unwrap_or_else(|| table.rt_over_rn_for_ratio(ratio));
     let (c_group, t_group) = table.strength_groups_at(rt_over_rn);
-    // Both strengths are matched when Rt/Rn is free and the table can give their ratio.
+    // Both strengths are matched when Rt/Rn is free and the table can give their ratio: their
+    // geometric mean sets Rn, their ratio Rt/Rn.
     let both = reachable && request.rt_over_rn.is_none();
-    let match_tensile = both || request.priority == StrengthPriority::Tensile;
-    let mut rn = if match_tensile {
-        rn_for(dim, t.tensile_strength_pa, t_group, r)
+    let priority = if both {
+        StrengthPriority::Balanced
     } else {
-        rn_for(dim, t.compressive_strength_pa, c_group, r)
+        request.priority
+    };
+    let (rn_tensile, rn_compressive) = (
+        rn_for(dim, t.tensile_strength_pa, t_group, r),
+        rn_for(dim, t.compressive_strength_pa, c_group, r),
+    );
+    let mut rn = match priority {
+        StrengthPriority::Tensile => rn_tensile,
+        StrengthPriority::Compressive => rn_compressive,
+        StrengthPriority::Balanced => (rn_tensile * rn_compressive).sqrt(),
     };
     for note in &notes {
         report(&format!("note: {note}"));
@@ -742,10 +756,10 @@ pub fn calibrate(
             specimens: measured.specimens,
         });
         let matched = |e: f64| e.abs() <= request.tolerance;
-        let strengths_ok = match (both, match_tensile) {
-            (true, _) => matched(errors[2]) && matched(errors[3]),
-            (false, true) => matched(errors[3]),
-            (false, false) => matched(errors[2]),
+        let strengths_ok = match priority {
+            StrengthPriority::Tensile => matched(errors[3]),
+            StrengthPriority::Compressive => matched(errors[2]),
+            StrengthPriority::Balanced => matched(errors[2]) && matched(errors[3]),
         };
         let nu_ok =
             !nu_matched || matched(errors[1]) || !(nu_lo..=nu_hi).contains(&t.poisson_ratio);
@@ -775,10 +789,10 @@ pub fn calibrate(
             t.tensile_strength_pa / achieved.tensile_strength_pa,
             t.compressive_strength_pa / achieved.compressive_strength_pa,
         );
-        rn *= match (both, match_tensile) {
-            (true, _) => (tensile * compressive).sqrt(),
-            (false, true) => tensile,
-            (false, false) => compressive,
+        rn *= match priority {
+            StrengthPriority::Tensile => tensile,
+            StrengthPriority::Compressive => compressive,
+            StrengthPriority::Balanced => (tensile * compressive).sqrt(),
         };
         if both {
             let ratio_of = |q: f64| {

@@ -143,7 +143,8 @@ enum Command {
         /// for when ν and σc/σt cannot both be met and the strengths matter more.
         #[arg(long)]
         kt_over_kn: Option<f64>,
-        /// The strength to match when σc/σt is out of the packing's reach.
+        /// The strength to match when σc/σt is out of the packing's reach or Rt/Rn is fixed
+        /// (balanced: their geometric mean).
         #[arg(long, value_enum, default_value = "tensile")]
         priority: Priority,
         /// Relative tolerance of every target.
@@ -193,6 +194,8 @@ enum LabKind {
 enum Priority {
     Tensile,
     Compressive,
+    /// Their geometric mean.
+    Balanced,
 }
 
 fn parse_rerun(arg: &str) -> Result<RerunMode, AppError> {
@@ -467,6 +470,7 @@ fn main() -> ExitCode {
                 priority: match priority {
                     Priority::Tensile => calibrate::StrengthPriority::Tensile,
                     Priority::Compressive => calibrate::StrengthPriority::Compressive,
+                    Priority::Balanced => calibrate::StrengthPriority::Balanced,
                 },
                 tolerance,
                 max_iterations: iterations,

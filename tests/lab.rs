@@ -397,3 +397,30 @@ fn a_calibration_with_fixed_kt_over_kn_keeps_it_and_leaves_nu_unmatched() {
         .iter()
         .any(|n| n.contains("kt/kn is fixed at 0.3")));
 }
+
+/// A σc/σt that the packing cannot give (10.4 against the gap-0.05 table's 3.2–4.4), balanced:
+/// after a verification run Rn is set so that the two strengths miss by about equal factors on
+/// either side (their geometric mean on target), σc low and σt high.
+#[test]
+fn a_balanced_calibration_splits_an_unreachable_ratio_between_the_strengths() {
+    let table = Relationships::load(Path::new("assets/relationships_2d_gap0.05.json")).unwrap();
+    // Loaded fast: only how the calibration sets Rn is under test.
+    let base = small_material(1.0, 0.0, 1.0, 1.0, 0.5).material;
+    let mut request = sandstone_request(1e-6, 2);
+    request.priority = StrengthPriority::Balanced;
+    let stop = AtomicBool::new(false);
+    let (_, calibration) = calibrate(&base, &table, &request, &stop, |_| {}).unwrap();
+    let last = calibration.iterations.last().unwrap().achieved;
+    let (c, t) = (
+        last.compressive_strength_pa / 127.8e6,
+        last.tensile_strength_pa / 12.3e6,
+    );
+    assert!(
+        c < 0.8 && t > 1.2,
+        "sigma_c {c:.3}, sigma_t {t:.3} of target"
+    );
+    assert!(
+        (c * t - 1.0).abs() < 0.05,
+        "sigma_c {c:.3} x sigma_t {t:.3} of target"
+    );
+}
