@@ -10,7 +10,7 @@ use rockcut::calibrate::{
 };
 use rockcut::lab::{brazilian_tensile_strength, run_lab, LabOptions, LabResult, LabTest};
 use rockcut::lab_series::run_lab_series;
-use rockcut::material_file::MaterialFile;
+use rockcut::material_file::{MaterialFile, RockMaterial};
 
 /// A 2D material file: radii 1–1.5 mm, UCS 30 × 60 mm, Brazilian disc 40 mm, at `rate` (1/s).
 fn small_material(kn: f64, kt: f64, rn: f64, rt: f64, rate: f64) -> MaterialFile {
@@ -21,6 +21,13 @@ fn small_material(kn: f64, kt: f64, rn: f64, rt: f64, rate: f64) -> MaterialFile
            lab: (ucs_width: 0.03, brazilian_diameter: 0.04, strain_rate: {rate}))"
     );
     MaterialFile::parse(Path::new("small.ron"), text).expect("valid material")
+}
+
+/// The 2D gap-0.05 relationships table and a base material of its packing, loaded at `rate`
+/// (1/s), whose micro parameters the calibration replaces.
+fn gap_005_table_and_base(rate: f64) -> (Relationships, RockMaterial) {
+    let table = Relationships::load(Path::new("assets/relationships_2d_gap0.05.json")).unwrap();
+    (table, small_material(1.0, 0.0, 1.0, 1.0, rate).material)
 }
 
 fn lab(file: &MaterialFile, test: LabTest) -> LabResult {
@@ -215,8 +222,7 @@ fn calibration_recovers_the_micro_parameters_of_measured_properties() {
     let truth = small_material(kn, kt, rn, rn, 0.125);
     let stop = AtomicBool::new(false);
     let target = measure(&truth.material, &stop).unwrap().mean;
-    let table = Relationships::load(Path::new("assets/relationships_2d_gap0.05.json")).unwrap();
-    let base = small_material(1.0, 0.0, 1.0, 1.0, 0.125).material;
+    let (table, base) = gap_005_table_and_base(0.125);
     let request = CalibrationRequest {
         target,
         rt_over_rn: Some(1.0),
@@ -295,8 +301,7 @@ fn sandstone_request(tolerance: f64, max_iterations: usize) -> CalibrationReques
 /// material's is refused before any run, naming both gaps and the fix.
 #[test]
 fn calibration_refuses_a_table_of_another_bond_gap() {
-    let table = Relationships::load(Path::new("assets/relationships_2d_gap0.05.json")).unwrap();
-    let mut base = small_material(1.0, 0.0, 1.0, 1.0, 0.125).material;
+    let (table, mut base) = gap_005_table_and_base(0.125);
     base.bond_gap = rockcut::scene::NonNegative(1.0);
     let request = sandstone_request(0.03, 1);
     let err = calibrate(&base, &table, &request, &AtomicBool::new(false), |_| {}).unwrap_err();
@@ -313,8 +318,7 @@ fn calibration_refuses_a_table_of_another_bond_gap() {
 /// and the best of them returned, with a note, instead of losing them all.
 #[test]
 fn an_interrupted_calibration_keeps_its_finished_runs() {
-    let table = Relationships::load(Path::new("assets/relationships_2d_gap0.05.json")).unwrap();
-    let base = small_material(1.0, 0.0, 1.0, 1.0, 0.125).material;
+    let (table, base) = gap_005_table_and_base(0.125);
     let request = sandstone_request(1e-6, 3);
     let stop = AtomicBool::new(false);
     let (material, calibration) = calibrate(&base, &table, &request, &stop, |line| {
@@ -379,9 +383,8 @@ fn an_interrupted_sweep_keeps_its_finished_rows() {
 /// measured and reported but not matched, and the calibration says so.
 #[test]
 fn a_calibration_with_fixed_kt_over_kn_keeps_it_and_leaves_nu_unmatched() {
-    let table = Relationships::load(Path::new("assets/relationships_2d_gap0.05.json")).unwrap();
     // Loaded fast: only what the calibration does with kt/kn is under test.
-    let base = small_material(1.0, 0.0, 1.0, 1.0, 0.5).material;
+    let (table, base) = gap_005_table_and_base(0.5);
     let mut request = sandstone_request(1e-6, 2);
     request.target.poisson_ratio = 0.05;
     request.kt_over_kn = Some(0.3);
@@ -403,9 +406,8 @@ fn a_calibration_with_fixed_kt_over_kn_keeps_it_and_leaves_nu_unmatched() {
 /// either side (their geometric mean on target), σc low and σt high.
 #[test]
 fn a_balanced_calibration_splits_an_unreachable_ratio_between_the_strengths() {
-    let table = Relationships::load(Path::new("assets/relationships_2d_gap0.05.json")).unwrap();
     // Loaded fast: only how the calibration sets Rn is under test.
-    let base = small_material(1.0, 0.0, 1.0, 1.0, 0.5).material;
+    let (table, base) = gap_005_table_and_base(0.5);
     let mut request = sandstone_request(1e-6, 2);
     request.priority = StrengthPriority::Balanced;
     let stop = AtomicBool::new(false);
