@@ -1,151 +1,101 @@
-//! `rockcut bench`: particle-steps per second of bonded blocks under compression (2D and 3D,
-//! several sizes and thread counts), packing time, and the cost of Rerun logging.
+//! `rockcut bench`: step rates of bonded blocks under platen compression (2D and 3D, several
+//! sizes, bond networks and thread counts) and of the shipped cutting scenes, packing times, and
+//! the cost of a tool, of heat and of Rerun logging.
 
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
 use bevy_ecs::system::RunSystemOnce;
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 use serde::Serialize;
 
-use rockcut_systems::bonds::Bonds;
+use rockcut_systems::benchmark::{block_particles, bonded_block, R_MAX};
 use rockcut_systems::heat::exposure::exposed_areas;
 use rockcut_systems::heat::{
     thermal_step, tool_contact_heat, wall_contact_heat, HeatLedger, HeatParameters, HeatPlugin,
     Partition, ThermalInterval, ThermalSolid, EXPOSURE_INTERVAL, SUBSTEP_FRACTION,
 };
-use rockcut_systems::packing::{pack, PackingKind, Region};
-use rockcut_systems::params::{ContactLaw, Damping, Dimension, Material, Materials, SimClock};
-use rockcut_systems::particles::Particles;
-use rockcut_systems::simulation::bond_range;
+use rockcut_systems::params::{ContactLaw, Dimension, SimClock};
 use rockcut_systems::tools::{Tool, ToolFacets, ToolMotion};
-use rockcut_systems::walls::Wall;
-
-use crate::tool_shapes::Pick;
-use glam::DQuat;
 use rockcut_systems::{AssemblySetup, Simulation, Stage};
 
 use crate::rerun_log::{log_to_rerun, RerunLogger};
 use crate::run::AppError;
-use crate::scene::ColorBy;
+use crate::scene::{ColorBy, SceneFile};
+use crate::setup::ready;
+use crate::tool_shapes::Pick;
 
+/// One measured configuration.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchRow {
+    /// `block` for the compressed block, else the scene's name.
+    pub case: String,
     pub dim: u8,
     pub particles: usize,
+    /// Bonds at the start of the timing, intact or broken.
+    pub bonds: usize,
+    /// The block's bond gap (surface gap bonded, in mean radii); null for a scene.
+    pub bond_gap: Option<f64>,
+    /// Intact bonds per particle, each bond counted at both its particles.
+    pub bonds_per_particle: f64,
     pub threads: usize,
+    /// Steps timed (best of five batches of a fifth each).
+    pub steps: usize,
+    pub ms_per_step: f64,
     pub particle_steps_per_s: f64,
+    /// Intact bonds × steps per second.
+    pub bond_steps_per_s: f64,
+    /// The optional physics the case runs (heat, wear, element tools).
+    pub physics: Vec<String>,
 }
 
-const R_MIN: f64 = 1.0e-3;
-const R_MAX: f64 = 1.5e-3;
-
-/// The paper's 2D sandstone micro parameters, and a 3D counterpart of similar stiffness.
-fn material(dim: Dimension) -> Material {
-    match dim {
-        Dimension::D2 => Material {
-            density: 2650.0,
-            kn: 1.61129e10,
-            kt: 0.3222e10,
-            rn: 0.29e5,
-            rt: 0.29e5,
-            friction: 0.5,
-        },
-        Dimension::D3 => Material {
-            density: 2650.0,
-            kn: 4.0e7,
-            kt: 8.0e6,
-            rn: 60.0,
-            rt: 60.0,
-            friction: 0.5,
-        },
-    }
+/// What to measure.
+pub struct BenchPlan {
+    pub sizes: Vec<usize>,
+    pub threads: Vec<usize>,
+    pub gaps: Vec<f64>,
+    pub scenes: Vec<PathBuf>,
+    /// Steps timed per scene row.
+    pub scene_steps: usize,
+    /// Also measure the cost of a tool, heat and Rerun logging (a few minutes more).
+    pub overheads: bool,
 }
 
-/// A random dense block of about `n` particles (twice as tall as wide), and the time to pack it.
-pub fn bonded_block(dim: Dimension, n: usize, seed: u64) -> (AssemblySetup, f64) {
-    let phi = rockcut_systems::packing::default_solid_fraction(dim);
-    let mean_volume = match dim {
-        Dimension::D2 => {
-            std::f64::consts::PI * (R_MIN * R_MIN + R_MIN * R_MAX + R_MAX * R_MAX) / 3.0
-        }
-        Dimension::D3 => {
-            std::f64::consts::PI * (R_MIN + R_MAX) * (R_MIN * R_MIN + R_MAX * R_MAX) / 3.0
-        }
-    };
-    let volume = n as f64 * mean_volume / phi;
-    let max = match dim {
-        Dimension::D2 => {
-            let w = (volume / 2.0).sqrt();
-            DVec3::new(w, 2.0 * w, 0.0)
-        }
-        Dimension::D3 => {
-            let w = (volume / 2.0).cbrt();
-            DVec3::new(w, 2.0 * w, w)
-        }
-    };
-    let region = Region::Box {
-        min: DVec3::ZERO,
-        max,
-    };
-    let started = Instant::now();
-    let packing = pack(
-        dim,
-        &region,
-        &PackingKind::Random {
-            r_min: R_MIN,
-            r_max: R_MAX,
-            seed,
-            solid_fraction: None,
-        },
-        0.05,
-    );
-    let pack_seconds = started.elapsed().as_secs_f64();
-    let mat = material(dim);
-    let materials = Materials::new(vec![mat]);
-    let count = packing.positions.len();
-    let particles = Particles::new(
-        dim,
-        packing.positions,
-        packing.radii,
-        vec![0; count],
-        &materials.list,
-    );
-    let bonds = Bonds::new(
-        count,
-        Bonds::material_laws(&materials.list),
-        bond_range(dim, &particles, &materials, 0..count, 0.05),
-    );
-    let law = ContactLaw {
-        kn: mat.kn,
-        kt: mat.kt,
-        friction: 0.0,
-    };
-    let speed = 0.05;
-    let walls = vec![
-        Wall::new("bottom", DVec3::ZERO, DVec3::Y, DVec3::Y * speed, law),
-        Wall::new(
-            "top",
-            DVec3::new(0.0, max.y, 0.0),
-            -DVec3::Y,
-            -DVec3::Y * speed,
-            law,
-        ),
+/// The shipped scenes that cut rock, at the scale the paper's scenes are quick (`*_quick`) and
+/// at full scale: `quick`, `full`, `none`, or file paths.
+pub fn scene_list(choice: &[String]) -> Vec<PathBuf> {
+    const QUICK: [&str; 8] = [
+        "pick_cut_2d",
+        "pick_cut_3d",
+        "cutterhead_2d",
+        "disc_cut_3d",
+        "lab_pick_2d_quick",
+        "roadheader_pick_wear_2d_quick",
+        "lab_pick_3d_quick",
+        "disc_linear_cut_3d_quick",
     ];
-    let mut setup = AssemblySetup {
-        dimension: dim,
-        materials,
-        particles,
-        bonds,
-        walls,
-        tools: Vec::new(),
-        damping: Damping::Local { coefficient: 0.7 },
-        gravity: DVec3::ZERO,
-        skin: 0.2 * R_MIN,
-        dt: 0.0,
+    const FULL: [&str; 4] = [
+        "lab_pick_2d",
+        "roadheader_pick_wear_2d",
+        "lab_pick_3d",
+        "disc_linear_cut_3d",
+    ];
+    let shipped = |names: &[&str]| -> Vec<PathBuf> {
+        names
+            .iter()
+            .map(|n| Path::new("scenes").join(format!("{n}.ron")))
+            .collect()
     };
-    setup.dt = 0.5 * setup.critical_time_step();
-    (setup, pack_seconds)
+    choice
+        .iter()
+        .flat_map(|c| match c.as_str() {
+            "quick" => shipped(&QUICK),
+            "full" => shipped(&FULL),
+            "none" => Vec::new(),
+            path => vec![PathBuf::from(path)],
+        })
+        .collect()
 }
 
 /// Steps per second of `sim`: the best of five batches of `steps`/5 steps after a short
@@ -173,10 +123,75 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool, AppError> {
         .map_err(|e| AppError(format!("cannot start {threads} threads: {e}")))
 }
 
-pub fn run(sizes: &[usize], threads: &[usize], json: bool) -> Result<(), AppError> {
+/// A row for `sim` timed over `steps` steps on `threads` threads.
+fn measure(
+    case: &str,
+    sim: &mut Simulation,
+    threads: usize,
+    steps: usize,
+    bond_gap: Option<f64>,
+    physics: Vec<String>,
+) -> Result<BenchRow, AppError> {
+    let particles = sim.particles().len();
+    let dim = sim.world.resource::<Dimension>().spatial_dims() as u8;
+    let sps = pool(threads)?.install(|| steps_per_second(sim, steps));
+    let intact = sim.bonds().intact_count();
+    Ok(BenchRow {
+        case: case.into(),
+        dim,
+        particles,
+        bonds: sim.bonds().list.len(),
+        bond_gap,
+        bonds_per_particle: 2.0 * intact as f64 / particles.max(1) as f64,
+        threads,
+        steps: 5 * (steps / 5).max(1),
+        ms_per_step: 1e3 / sps,
+        particle_steps_per_s: sps * particles as f64,
+        bond_steps_per_s: sps * intact as f64,
+        physics,
+    })
+}
+
+fn header() -> String {
+    format!(
+        "{:<30} {:>3} {:>9} {:>8} {:>5} {:>7} {:>8} {:>9} {:>17} {:>17}",
+        "case",
+        "dim",
+        "particles",
+        "bonds",
+        "gap",
+        "bonds/p",
+        "threads",
+        "ms/step",
+        "particle-steps/s",
+        "bond-steps/s"
+    )
+}
+
+fn line(row: &BenchRow) -> String {
+    let case = if row.physics.is_empty() {
+        row.case.clone()
+    } else {
+        format!("{} (+{})", row.case, row.physics.join(", "))
+    };
+    format!(
+        "{:<30} {:>3} {:>9} {:>8} {:>5} {:>7.2} {:>8} {:>9.3} {:>17.3e} {:>17.3e}",
+        case,
+        row.dim,
+        row.particles,
+        row.bonds,
+        row.bond_gap.map_or("-".into(), |g| format!("{g}")),
+        row.bonds_per_particle,
+        row.threads,
+        row.ms_per_step,
+        row.particle_steps_per_s,
+        row.bond_steps_per_s
+    )
+}
+
+pub fn run(plan: &BenchPlan, json: bool) -> Result<(), AppError> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let mut rows = Vec::new();
-    let mut notes = Vec::new();
+    let most = *plan.threads.iter().max().unwrap_or(&1);
     let say = |s: String| {
         if json {
             eprintln!("{s}");
@@ -185,66 +200,52 @@ pub fn run(sizes: &[usize], threads: &[usize], json: bool) -> Result<(), AppErro
         }
     };
     say(format!(
-        "rockcut bench on {cores} cores: bonded blocks under platen compression, r = 1–1.5 mm, best of 5 batches"
+        "rockcut bench on {cores} cores: bonded blocks (r = 1–1.5 mm) under platen compression and cutting scenes, best of 5 batches"
     ));
-    say(format!(
-        "{:>3} {:>9} {:>8} {:>8} {:>11} {:>22}",
-        "dim", "particles", "bonds", "threads", "ms/step", "particle-steps/s"
-    ));
+    say(header());
+    let mut rows = Vec::new();
+    let mut notes = Vec::new();
     for dim in [Dimension::D2, Dimension::D3] {
-        for &n in sizes {
-            let (setup, pack_seconds) =
-                pool(*threads.iter().max().unwrap_or(&1))?.install(|| bonded_block(dim, n, 1));
-            let count = setup.particles.len();
+        for &n in &plan.sizes {
+            let started = Instant::now();
+            let particles = pool(most)?.install(|| block_particles(dim, n, 1));
             notes.push(format!(
-                "packing {count} {} took {pack_seconds:.1} s",
+                "packing {} {} took {:.1} s ({most} threads)",
+                particles.len(),
                 if dim == Dimension::D2 {
                     "discs"
                 } else {
                     "spheres"
+                },
+                started.elapsed().as_secs_f64()
+            ));
+            for &gap in &plan.gaps {
+                let setup = pool(most)?.install(|| bonded_block(dim, particles.clone(), gap));
+                if plan.overheads && gap == plan.gaps[0] {
+                    notes.extend(overhead_notes(&setup, most)?);
                 }
-            ));
-            let most = *threads.iter().max().unwrap_or(&1);
-            let (overhead, touching) = pool(most)?.install(|| tool_overhead(&setup));
-            notes.push(format!(
-                "a pick pressed into the {count}-particle block ({touching} particles touching it): {:+.1} % time per step ({most} threads)",
-                100.0 * overhead
-            ));
-            for interval in [ThermalInterval::Every(100), auto_interval()] {
-                let (overhead, n) = pool(most)?.install(|| heat_overhead(&setup, interval));
-                notes.push(format!(
-                    "heat on ({count}-particle block, a thermal step every {n} steps{}): {:+.1} % time per step ({most} threads)",
-                    if matches!(interval, ThermalInterval::Auto { .. }) { ", automatic" } else { ", as in a cut" },
-                    100.0 * overhead
-                ));
+                for &t in &plan.threads {
+                    let mut sim = Simulation::new(setup.clone());
+                    let steps = (2.0e7 / setup.particles.len() as f64).clamp(20.0, 2000.0) as usize;
+                    let row = measure("block", &mut sim, t, steps, Some(gap), Vec::new())?;
+                    say(line(&row));
+                    rows.push(row);
+                }
             }
-            for &t in threads {
-                let mut sim = Simulation::new(setup.clone());
-                let steps = (2.0e7 / count as f64).clamp(20.0, 2000.0) as usize;
-                let sps = pool(t)?.install(|| steps_per_second(&mut sim, steps));
-                let row = BenchRow {
-                    dim: dim.spatial_dims() as u8,
-                    particles: count,
-                    threads: t,
-                    particle_steps_per_s: sps * count as f64,
-                };
-                say(format!(
-                    "{:>3} {:>9} {:>8} {:>8} {:>11.3} {:>22.3e}",
-                    row.dim,
-                    count,
-                    setup.bonds.list.len(),
-                    t,
-                    1e3 / sps,
-                    row.particle_steps_per_s
-                ));
-                rows.push(row);
-            }
+        }
+    }
+    for path in &plan.scenes {
+        for row in scene_rows(path, &plan.threads, plan.scene_steps, &mut notes)? {
+            say(line(&row));
+            rows.push(row);
         }
     }
     for n in &notes {
         say(n.clone());
     }
-    say(rerun_overhead()?);
+    if plan.overheads {
+        say(rerun_overhead()?);
+    }
     if json {
         println!(
             "{}",
@@ -254,6 +255,89 @@ pub fn run(sizes: &[usize], threads: &[usize], json: bool) -> Result<(), AppErro
     Ok(())
 }
 
+/// Rows for one scene: prepared as `rockcut run` prepares it, run until its first tool touches
+/// the rock (at most a tenth of its steps, and at most `MAX_APPROACH_STEPS`), then timed on each
+/// thread count. The notes say when it was engaged and what the whole run would take.
+fn scene_rows(
+    path: &Path,
+    threads: &[usize],
+    steps: usize,
+    notes: &mut Vec<String>,
+) -> Result<Vec<BenchRow>, AppError> {
+    let file = SceneFile::load(path)?;
+    let most = *threads.iter().max().unwrap_or(&1);
+    let started = Instant::now();
+    let mut ready = pool(most)?.install(|| ready(&file))?;
+    let prepared_s = started.elapsed().as_secs_f64();
+    let started = Instant::now();
+    const MAX_APPROACH_STEPS: u64 = 20_000;
+    let limit = (ready.steps / 10).clamp(1, MAX_APPROACH_STEPS);
+    let engaged = pool(most)?.install(|| run_until_engaged(&mut ready.sim, limit));
+    notes.push(format!(
+        "{}: prepared in {prepared_s:.1} s; {} after {} steps ({:.1} s)",
+        file.scene.name,
+        if engaged {
+            "a tool touched the rock"
+        } else {
+            "no tool touched the rock yet"
+        },
+        ready.sim.clock().step,
+        started.elapsed().as_secs_f64()
+    ));
+    let physics: Vec<String> = [
+        (file.scene.heat.is_some(), "heat"),
+        (file.scene.wear.is_some(), "wear"),
+    ]
+    .iter()
+    .filter(|(on, _)| *on)
+    .map(|(_, name)| name.to_string())
+    .collect();
+    threads
+        .iter()
+        .map(|&t| {
+            measure(
+                &file.scene.name,
+                &mut ready.sim,
+                t,
+                steps,
+                None,
+                physics.clone(),
+            )
+        })
+        .collect()
+}
+
+/// Steps `sim` until some tool has a particle in contact, at most `limit` steps; whether one has.
+fn run_until_engaged(sim: &mut Simulation, limit: u64) -> bool {
+    let touching = |sim: &Simulation| sim.tools().iter().any(|(_, _, load)| load.contacts > 0);
+    for _ in 0..limit {
+        if touching(sim) {
+            return true;
+        }
+        sim.step();
+    }
+    touching(sim)
+}
+
+/// The cost of a pick pressed into the block and of heat, as notes.
+fn overhead_notes(setup: &AssemblySetup, threads: usize) -> Result<Vec<String>, AppError> {
+    let count = setup.particles.len();
+    let mut notes = Vec::new();
+    let (overhead, touching) = pool(threads)?.install(|| tool_overhead(setup));
+    notes.push(format!(
+        "a pick pressed into the {count}-particle block ({touching} particles touching it): {:+.1} % time per step ({threads} threads)",
+        100.0 * overhead
+    ));
+    for interval in [ThermalInterval::Every(100), auto_interval()] {
+        let (overhead, n) = pool(threads)?.install(|| heat_overhead(setup, interval));
+        notes.push(format!(
+            "heat on ({count}-particle block, a thermal step every {n} steps{}): {:+.1} % time per step ({threads} threads)",
+            if matches!(interval, ThermalInterval::Auto { .. }) { ", automatic" } else { ", as in a cut" },
+            100.0 * overhead
+        ));
+    }
+    Ok(notes)
+}
 /// How much longer a step takes with a standard pick pressed into the side of the block
 /// (relative: 0.05 is 5 % slower), and how many particles touch the pick at the end.
 pub fn tool_overhead(setup: &AssemblySetup) -> (f64, usize) {
@@ -382,7 +466,11 @@ pub fn heat_overhead(setup: &AssemblySetup, interval: ThermalInterval) -> (f64, 
 /// The step rate of a 10k-disc block with and without the Rerun logger at its default
 /// interval, saving to a temporary file.
 fn rerun_overhead() -> Result<String, AppError> {
-    let (setup, _) = bonded_block(Dimension::D2, 10_000, 2);
+    let setup = bonded_block(
+        Dimension::D2,
+        block_particles(Dimension::D2, 10_000, 2),
+        0.05,
+    );
     let interval = crate::scene::OutputSpec::default().rerun_interval;
     let steps = 2000;
     let base = steps_per_second(&mut Simulation::new(setup.clone()), steps);

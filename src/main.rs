@@ -251,6 +251,20 @@ enum Command {
         /// Thread counts to measure.
         #[arg(long, value_delimiter = ',', default_value = "1,2")]
         threads: Vec<usize>,
+        /// Bond gaps of the block (surface gap bonded, in mean radii; the shipped sandstones
+        /// bond at 1.0).
+        #[arg(long, value_delimiter = ',', default_value = "0.05,1.0")]
+        gaps: Vec<f64>,
+        /// Cutting scenes to time: `quick` (the shipped cutting scenes at test scale), `full`
+        /// (the paper's four at full scale: minutes of packing), `none`, or scene files.
+        #[arg(long, value_delimiter = ',', default_value = "quick")]
+        scenes: Vec<String>,
+        /// Steps timed per scene, once its tool touches the rock.
+        #[arg(long, default_value_t = 200)]
+        scene_steps: usize,
+        /// Also measure the cost of a tool, of heat and of Rerun logging on the block.
+        #[arg(long)]
+        overheads: bool,
     },
 }
 
@@ -689,7 +703,21 @@ fn main() -> ExitCode {
             json,
             sizes,
             threads,
-        } => rockcut::bench::run(&sizes, &threads, json),
+            gaps,
+            scenes,
+            scene_steps,
+            overheads,
+        } => rockcut::bench::run(
+            &rockcut::bench::BenchPlan {
+                sizes,
+                threads,
+                gaps,
+                scenes: rockcut::bench::scene_list(&scenes),
+                scene_steps,
+                overheads,
+            },
+            json,
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

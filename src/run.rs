@@ -13,18 +13,15 @@ use rockcut_systems::packing::PackingStats;
 use rockcut_systems::{Simulation, Stage};
 
 use crate::element_output::log_element_tools_to_rerun;
-use crate::element_tools::element_physics;
 use crate::heat_output::{record_temperatures, HeatSummary, TemperatureHistory};
-use crate::heat_section::heat_plugin;
 use crate::output::{
     record_forces, write_atomic, EndState, ForceHistory, FragmentSummary, ToolForceSummary,
     WallForceSummary,
 };
 use crate::rerun_log::{attach_logger, close_stream, open_stream};
 use crate::scene::SceneFile;
-use crate::setup::prepare;
+use crate::setup::{ready, Ready};
 use crate::wear_output::{record_wear, worn_tool_files, WearHistory, WearSummary};
-use crate::wear_section::wear_plugin;
 
 /// Where the Rerun stream goes.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -122,34 +119,31 @@ pub fn run_scene(
     if summary_path.exists() {
         std::fs::remove_file(&summary_path).map_err(|e| io_error(&summary_path, "remove", e))?;
     }
-    let prepared = prepare(file)?;
+    let Ready {
+        mut sim,
+        tool_frames,
+        packings,
+        critical_dt,
+        steps: scene_steps,
+    } = ready(file)?;
     let scene_copy = opts.out.join("scene.ron");
     write_atomic(&scene_copy, file.text.as_bytes())
         .map_err(|e| io_error(&scene_copy, "write", e))?;
     let scene = &file.scene;
-    let steps = opts.steps.unwrap_or(prepared.steps);
-    let (dt, critical_dt) = (prepared.setup.dt, prepared.critical_dt);
-    let packings = prepared.packings.clone();
-    let mut sim = Simulation::new(prepared.setup);
+    let steps = opts.steps.unwrap_or(scene_steps);
+    let dt = sim.clock().dt;
     let initial_clusters = Clusters::of(sim.particles().len(), sim.bonds());
-    sim.world.insert_resource(ForceHistory::new(
-        scene.output.force_interval,
-        prepared.tool_frames.clone(),
-    ));
+    sim.world
+        .insert_resource(ForceHistory::new(scene.output.force_interval, tool_frames));
     sim.schedule
         .add_systems(record_forces.in_set(Stage::Output));
-    if let Some(elements) = element_physics(file, &sim)? {
-        sim.add_physics(elements);
-    }
-    if let Some(heat) = heat_plugin(file, &sim)? {
-        sim.add_physics(heat);
+    if scene.heat.is_some() {
         sim.world
             .insert_resource(TemperatureHistory::new(scene.output.force_interval));
         sim.schedule
             .add_systems(record_temperatures.in_set(Stage::Output));
     }
-    if let Some(wear) = wear_plugin(file, &sim)? {
-        sim.add_physics(wear);
+    if scene.wear.is_some() {
         sim.world
             .insert_resource(WearHistory::new(scene.output.force_interval));
         sim.schedule.add_systems(record_wear.in_set(Stage::Output));

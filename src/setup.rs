@@ -7,11 +7,14 @@ use rockcut_systems::params::{ContactLaw, Materials};
 use rockcut_systems::particles::Particles;
 use rockcut_systems::simulation::bond_range;
 use rockcut_systems::walls::Wall;
-use rockcut_systems::{bonds::Bonds, AssemblySetup};
+use rockcut_systems::{bonds::Bonds, AssemblySetup, Simulation};
 
+use crate::element_tools::element_physics;
+use crate::heat_section::heat_plugin;
 use crate::mesh_io;
 use crate::scene::{DtSpec, EndSpec, MotionSpec, SceneError, SceneFile, ToolShapeSpec, ToolSpec};
 use crate::tool_shapes::{Disc, Pick};
+use crate::wear_section::wear_plugin;
 use glam::DQuat;
 use rockcut_systems::params::Dimension;
 use rockcut_systems::tools::{Tool, ToolFacets, ToolMotion};
@@ -386,5 +389,38 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
         critical_dt,
         steps,
         material_names,
+    })
+}
+
+/// A scene's simulation ready to step: [`prepare`]d, with every physics its sections ask for
+/// (element tools, heat, wear). `rockcut run` and `rockcut bench` start from it.
+pub struct Ready {
+    pub sim: Simulation,
+    /// The frame each tool's force components are reported in, in tool order.
+    pub tool_frames: Vec<ToolFrame>,
+    pub packings: Vec<PackingStats>,
+    pub critical_dt: f64,
+    /// Steps the scene asks for.
+    pub steps: u64,
+}
+
+pub fn ready(file: &SceneFile) -> Result<Ready, SceneError> {
+    let prepared = prepare(file)?;
+    let mut sim = Simulation::new(prepared.setup);
+    if let Some(elements) = element_physics(file, &sim)? {
+        sim.add_physics(elements);
+    }
+    if let Some(heat) = heat_plugin(file, &sim)? {
+        sim.add_physics(heat);
+    }
+    if let Some(wear) = wear_plugin(file, &sim)? {
+        sim.add_physics(wear);
+    }
+    Ok(Ready {
+        sim,
+        tool_frames: prepared.tool_frames,
+        packings: prepared.packings,
+        critical_dt: prepared.critical_dt,
+        steps: prepared.steps,
     })
 }

@@ -4,8 +4,7 @@ mod common;
 
 use common::*;
 use glam::DVec3;
-use rockcut_systems::bonds::{bond_forces, BondLaw};
-use rockcut_systems::integration::integrate;
+use rockcut_systems::bonds::BondLaw;
 use rockcut_systems::params::Dimension;
 
 const KN: f64 = 1.61129e10;
@@ -40,7 +39,7 @@ fn normal_bond_force_is_kn_times_un_in_tension_and_compression() {
         for un in [1e-7, -2e-7] {
             let mut sim = pair(dim, law(1e30, 1e30));
             sim.particles_mut().position[1].x += un;
-            run_once(&mut sim, bond_forces);
+            run_pair_forces(&mut sim);
             let p = sim.particles();
             // Tension pulls particle 0 towards 1 (+x); compression pushes it away.
             assert_vec_close(
@@ -68,7 +67,7 @@ fn tangential_bond_force_is_kt_times_ut_with_the_right_moments_and_rotation() {
         // Particle 1 slides along +y at v for one step: u_t = v·dt.
         let v = 0.01;
         sim.particles_mut().velocity[1] = DVec3::new(0.0, v, 0.0);
-        run_once(&mut sim, bond_forces);
+        run_pair_forces(&mut sim);
         let ut = v * dt;
         let p = sim.particles();
         assert_vec_close(
@@ -93,7 +92,7 @@ fn tangential_bond_force_is_kt_times_ut_with_the_right_moments_and_rotation() {
             Dimension::D2 => 0.5 * m * R * R,
             Dimension::D3 => 0.4 * m * R * R,
         };
-        run_once(&mut sim, integrate);
+        run_integration(&mut sim);
         assert_vec_close(
             sim.particles().angular_velocity[0],
             torque * dt / inertia,
@@ -109,12 +108,12 @@ fn bond_breaks_exactly_when_the_tensile_strength_is_exceeded() {
     let un = 1.8e-6;
     let mut probe = pair(Dimension::D2, law(1e30, 1e30));
     probe.particles_mut().position[1].x += un;
-    run_once(&mut probe, bond_forces);
+    run_pair_forces(&mut probe);
     let at_strength = probe.particles().force[0].x; // kn·un as the law computes it
     for (rn, survives) in [(at_strength, true), (at_strength * (1.0 - 1e-12), false)] {
         let mut sim = pair(Dimension::D2, law(rn, 1e30));
         sim.particles_mut().position[1].x += un;
-        run_once(&mut sim, bond_forces);
+        run_pair_forces(&mut sim);
         assert_eq!(
             sim.bonds().list[0].intact,
             survives,
@@ -135,12 +134,12 @@ fn bond_breaks_exactly_when_the_shear_strength_is_exceeded() {
     let v = 0.05;
     let mut probe = pair(Dimension::D3, law(1e30, 1e30));
     probe.particles_mut().velocity[1] = DVec3::new(0.0, 0.0, v);
-    run_once(&mut probe, bond_forces);
+    run_pair_forces(&mut probe);
     let at_strength = probe.particles().force[0].length();
     for (rt, survives) in [(at_strength, true), (at_strength * (1.0 - 1e-12), false)] {
         let mut sim = pair(Dimension::D3, law(1e30, rt));
         sim.particles_mut().velocity[1] = DVec3::new(0.0, 0.0, v);
-        run_once(&mut sim, bond_forces);
+        run_pair_forces(&mut sim);
         assert_eq!(
             sim.bonds().list[0].intact,
             survives,
@@ -153,7 +152,7 @@ fn bond_breaks_exactly_when_the_shear_strength_is_exceeded() {
 fn compression_never_breaks_a_bond() {
     let mut sim = pair(Dimension::D2, law(1.0, 1e30));
     sim.particles_mut().position[1].x -= 1e-5; // kn·un = −1.6e5 N, far beyond Rn = 1 N
-    run_once(&mut sim, bond_forces);
+    run_pair_forces(&mut sim);
     assert!(sim.bonds().list[0].intact);
     assert_close(
         sim.particles().force[0].x,

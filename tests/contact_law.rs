@@ -4,7 +4,6 @@ mod common;
 
 use common::*;
 use glam::DVec3;
-use rockcut_systems::contacts::contact_forces;
 use rockcut_systems::params::{ContactLaw, Dimension, Gravity};
 use rockcut_systems::walls::Wall;
 
@@ -32,13 +31,8 @@ fn tangential_force_grows_as_kt_ut_until_it_slides_at_mu_fn() {
         let mut slid = false;
         for k in 1..=200 {
             sim.particles_mut().velocity[1] = DVec3::new(0.0, v, 0.0);
-            run_once(&mut sim, contact_forces);
+            run_pair_forces(&mut sim);
             let f = sim.particles().force[0];
-            {
-                let mut p = sim.particles_mut();
-                p.force.fill(DVec3::ZERO);
-                p.torque.fill(DVec3::ZERO);
-            }
             assert_close(f.x, -KN * overlap, 1e-6, "normal force (repulsive)");
             let elastic = KT * v * dt * k as f64;
             let expected = elastic.min(limit);
@@ -65,7 +59,7 @@ fn separated_particles_feel_no_force() {
         vec![],
         1e-7,
     );
-    run_once(&mut sim, contact_forces);
+    run_pair_forces(&mut sim);
     assert_eq!(sim.particles().force[0], DVec3::ZERO);
 }
 

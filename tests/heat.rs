@@ -376,7 +376,7 @@ fn plate_and_particle(
     sim.schedule.add_systems(
         hold_particle
             .in_set(Stage::Integration)
-            .after(rockcut_systems::integration::integrate),
+            .after(rockcut_systems::stages::ParticleMotion),
     );
     sim
 }

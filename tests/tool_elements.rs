@@ -221,7 +221,7 @@ fn a_particle_sliding_under_a_held_load_wears_the_touched_elements_by_s_k_fn_s_o
     sim.world.insert_resource(Held(centre, slip_speed / r));
     sim.schedule.add_systems(
         hold.in_set(Stage::Integration)
-            .after(rockcut_systems::integration::integrate),
+            .after(rockcut_systems::stages::ParticleMotion),
     );
     let steps = 2000u64;
     for _ in 0..steps {

@@ -179,7 +179,7 @@ fn plate_under_bed(dim: Dimension, tool_c: Option<f64>, reshape: ReshapeRule) ->
     sim.schedule.add_systems(
         hold_bed
             .in_set(Stage::Integration)
-            .after(rockcut_systems::integration::integrate),
+            .after(rockcut_systems::stages::ParticleMotion),
     );
     sim
 }

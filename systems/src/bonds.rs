@@ -6,10 +6,11 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::contacts::frictional_contact;
+use crate::dim::Dim;
 use crate::interaction::{
     advance_shear, effective_mass, ContactRecord, Incidence, PairForce, PairKinematics,
 };
-use crate::params::{Damping, Dimension, Material, Materials, SimClock};
+use crate::params::{Damping, Material, Materials, SimClock};
 use crate::particles::Particles;
 
 /// Stiffness and strength of one bond (SI; 2D per m of thickness).
@@ -62,7 +63,7 @@ pub struct BondOutcome {
 /// as soon as Fn > Rn or |F_t| > Rt, and from that step on the pair is a frictional contact.
 /// Compression is not limited. `dashpot` is the optional normal damping coefficient (N·s/m).
 #[inline]
-pub fn bond_law(
+pub fn bond_law<D: Dim>(
     kin: &PairKinematics,
     bond: &Bond,
     law: &BondLaw,
@@ -71,18 +72,18 @@ pub fn bond_law(
 ) -> BondOutcome {
     let un = kin.distance - bond.rest_length;
     let elastic_normal = law.kn * un;
-    let shear = advance_shear(bond.shear, kin.normal, kin.relative_velocity, dt);
+    let shear = advance_shear::<D>(bond.shear, kin.normal, kin.relative_velocity, dt);
     let tangential = law.kt * shear;
-    if elastic_normal > law.rn || tangential.length_squared() > law.rt * law.rt {
+    if elastic_normal > law.rn || D::length_squared(tangential) > law.rt * law.rt {
         return BondOutcome {
             force: PairForce::default(),
             shear: DVec3::ZERO,
             intact: false,
         };
     }
-    let normal_force = elastic_normal + dashpot * kin.normal_velocity();
+    let normal_force = elastic_normal + dashpot * kin.normal_velocity::<D>();
     BondOutcome {
-        force: PairForce::new(kin, normal_force, tangential),
+        force: PairForce::new::<D>(kin, normal_force, tangential),
         shear,
         intact: true,
     }
@@ -184,16 +185,15 @@ pub fn bond_neighbours(
         .collect()
 }
 
-/// Forces stage: bond forces, breaking, and frictional contact of the pairs already broken.
-pub fn bond_forces(
+/// PairForces stage: bond forces, breaking, and frictional contact of the pairs already broken
+/// (applied to the particles by [`crate::interaction::apply_pair_forces`]).
+pub fn bond_forces<D: Dim>(
     clock: Res<SimClock>,
     damping: Res<Damping>,
     materials: Res<Materials>,
-    dim: Res<Dimension>,
     mut assembly: Query<(&mut Particles, &mut Bonds)>,
 ) {
-    let planar = *dim == Dimension::D2;
-    for (mut particles, mut bonds) in &mut assembly {
+    for (particles, mut bonds) in &mut assembly {
         let p = &*particles;
         let Bonds {
             laws,
@@ -208,12 +208,12 @@ pub fn bond_forces(
             .with_min_len(256)
             .for_each(|((bond, f), record)| {
                 let (i, j) = (bond.i as usize, bond.j as usize);
-                let kin = PairKinematics::between(p, i, j, planar);
+                let kin = D::kinematics(p, i, j);
                 let m_eff = || effective_mass(p, i, j);
                 if bond.intact {
                     let law = &laws[bond.law as usize];
                     let dashpot = damping.normal_dashpot(m_eff, law.kn);
-                    let out = bond_law(&kin, bond, law, dashpot, clock.dt);
+                    let out = bond_law::<D>(&kin, bond, law, dashpot, clock.dt);
                     bond.shear = out.shear;
                     bond.intact = out.intact;
                     if out.intact {
@@ -222,7 +222,7 @@ pub fn bond_forces(
                     }
                 }
                 let law = materials.contact_law(p.material[i], p.material[j]);
-                let out = frictional_contact(
+                let out = frictional_contact::<D>(
                     &kin,
                     p.radius[i],
                     p.radius[j],
@@ -235,9 +235,5 @@ pub fn bond_forces(
                 *f = out.force;
                 *record = out.record.following(record, clock.dt);
             });
-        let p = &mut *particles;
-        bonds
-            .incidence
-            .gather(&bonds.forces, &p.radius, &mut p.force, &mut p.torque);
     }
 }

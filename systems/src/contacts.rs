@@ -5,10 +5,11 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 use rayon::prelude::*;
 
+use crate::dim::Dim;
 use crate::interaction::{
     advance_shear, effective_mass, ContactRecord, Incidence, PairForce, PairKinematics,
 };
-use crate::params::{ContactLaw, Damping, Dimension, Materials, SimClock};
+use crate::params::{ContactLaw, Damping, Materials, SimClock};
 use crate::particles::Particles;
 
 /// Result of the frictional contact law for one step.
@@ -24,7 +25,7 @@ pub struct ContactOutcome {
 /// Frictional contact law: Fn = kn·un for un < 0 (no force in tension), tangential spring kt·u_t
 /// limited by Coulomb's μ|Fn|, and the optional normal dashpot `dashpot` (N·s/m).
 #[inline]
-pub fn frictional_contact(
+pub fn frictional_contact<D: Dim>(
     kin: &PairKinematics,
     r_i: f64,
     r_j: f64,
@@ -42,32 +43,26 @@ pub fn frictional_contact(
         };
     }
     // Compressive only: the dashpot may reduce the repulsion but never turn it into attraction.
-    let normal_force = (law.kn * un + dashpot * kin.normal_velocity()).min(0.0);
-    let mut shear = advance_shear(shear, kin.normal, kin.relative_velocity, dt);
+    let normal_force = (law.kn * un + dashpot * kin.normal_velocity::<D>()).min(0.0);
+    let mut shear = advance_shear::<D>(shear, kin.normal, kin.relative_velocity, dt);
     let limit = law.friction * normal_force.abs();
-    let trial = law.kt * shear.length();
+    let trial = law.kt * D::length_squared(shear).sqrt();
     let sliding = trial > limit;
     if sliding {
         shear *= if trial > 0.0 { limit / trial } else { 0.0 };
     }
     let tangential = law.kt * shear;
     ContactOutcome {
-        force: PairForce::new(kin, normal_force, tangential),
+        force: PairForce::new::<D>(kin, normal_force, tangential),
         shear,
         record: ContactRecord {
             normal_force,
             tangential_force: tangential,
-            slip_velocity: tangential_velocity(kin),
+            slip_velocity: D::tangential(kin.relative_velocity, kin.normal),
             sliding,
             friction_work: 0.0,
         },
     }
-}
-
-/// The part of a pair's relative velocity in its tangent plane (m/s).
-#[inline]
-fn tangential_velocity(kin: &PairKinematics) -> DVec3 {
-    kin.relative_velocity - kin.normal * kin.normal_velocity()
 }
 
 /// One unbonded candidate pair of the Verlet list.
@@ -139,16 +134,15 @@ impl Contacts {
     }
 }
 
-/// Forces stage: frictional contact forces of all unbonded candidate pairs.
-pub fn contact_forces(
+/// PairForces stage: frictional contact forces of all unbonded candidate pairs (applied to the
+/// particles by [`crate::interaction::apply_pair_forces`]).
+pub fn contact_forces<D: Dim>(
     clock: Res<SimClock>,
     damping: Res<Damping>,
     materials: Res<Materials>,
-    dim: Res<Dimension>,
     mut assembly: Query<(&mut Particles, &mut Contacts)>,
 ) {
-    let planar = *dim == Dimension::D2;
-    for (mut particles, mut contacts) in &mut assembly {
+    for (particles, mut contacts) in &mut assembly {
         let p = &*particles;
         let Contacts {
             list,
@@ -162,10 +156,10 @@ pub fn contact_forces(
             .with_min_len(256)
             .for_each(|((c, f), record)| {
                 let (i, j) = (c.i as usize, c.j as usize);
-                let kin = PairKinematics::between(p, i, j, planar);
+                let kin = D::kinematics(p, i, j);
                 let law = materials.contact_law(p.material[i], p.material[j]);
                 let dashpot = damping.normal_dashpot(|| effective_mass(p, i, j), law.kn);
-                let out = frictional_contact(
+                let out = frictional_contact::<D>(
                     &kin,
                     p.radius[i],
                     p.radius[j],
@@ -184,9 +178,5 @@ pub fn contact_forces(
                     *record = out.record.following(record, clock.dt);
                 }
             });
-        let p = &mut *particles;
-        contacts
-            .incidence
-            .gather(&contacts.forces, &p.radius, &mut p.force, &mut p.torque);
     }
 }

@@ -5,24 +5,9 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::params::{Damping, Dimension, Gravity, SimClock};
+use crate::dim::Dim;
+use crate::params::{Damping, Gravity, SimClock};
 use crate::particles::Particles;
-
-/// Neighbours stage, last: empties the force and torque accumulators before the Forces stage
-/// (YADE's ForceResetter). After a step they hold the total force and torque of that step.
-pub fn reset_forces(mut assembly: Query<&mut Particles>) {
-    for mut particles in &mut assembly {
-        let Particles { force, torque, .. } = &mut *particles;
-        force
-            .par_iter_mut()
-            .zip(torque.par_iter_mut())
-            .with_min_len(4096)
-            .for_each(|(f, t)| {
-                *f = DVec3::ZERO;
-                *t = DVec3::ZERO;
-            });
-    }
-}
 
 /// Forces stage: the body force m·g.
 pub fn gravity_forces(gravity: Res<Gravity>, mut assembly: Query<&mut Particles>) {
@@ -56,9 +41,9 @@ fn sign0(x: f64) -> f64 {
 
 /// Integration stage: v(t+Δt/2) = v(t−Δt/2) + Δt·F/m, x(t+Δt) = x(t) + Δt·v(t+Δt/2), and the same
 /// for ω with the torque and I. Local damping reduces each component of F and T by α|F|·sign(v).
-/// The accumulators keep the step's forces for later stages; [`reset_forces`] empties them.
-pub fn integrate(
-    dim: Res<Dimension>,
+/// The accumulators keep the step's forces for later stages;
+/// [`crate::interaction::apply_pair_forces`] sets them anew in the next step.
+pub fn integrate<D: Dim>(
     damping: Res<Damping>,
     mut clock: ResMut<SimClock>,
     mut assembly: Query<&mut Particles>,
@@ -68,7 +53,6 @@ pub fn integrate(
         Damping::Local { coefficient } => coefficient,
         _ => 0.0,
     };
-    let planar = *dim == Dimension::D2;
     for mut particles in &mut assembly {
         let Particles {
             position,
@@ -88,20 +72,15 @@ pub fn integrate(
             .zip(torque.par_iter())
             .zip(mass.par_iter().zip(inertia.par_iter()))
             .for_each(|(((((x, v), w), f), t), (&m, &inertia))| {
-                let mut fi = *f;
-                let mut ti = *t;
-                if planar {
-                    fi.z = 0.0;
-                    ti.x = 0.0;
-                    ti.y = 0.0;
-                }
+                let mut fi = D::in_plane(*f);
+                let mut ti = D::about_normal(*t);
                 if alpha > 0.0 {
                     fi -= alpha * fi.abs() * sign(*v);
                     ti -= alpha * ti.abs() * sign(*w);
                 }
-                *v += fi * (dt / m);
-                *w += ti * (dt / inertia);
-                *x += *v * dt;
+                *v = D::in_plane(*v + fi * (dt / m));
+                *w = D::about_normal(*w + ti * (dt / inertia));
+                *x = D::in_plane(*x + *v * dt);
             });
     }
     clock.time += dt;

@@ -2,9 +2,14 @@
 //! tangential displacement history, the resulting pair force, and the deterministic parallel
 //! gather of pair forces onto particles.
 
+use bevy_ecs::prelude::*;
 use glam::DVec3;
 use rayon::prelude::*;
 
+use crate::bonds::Bonds;
+use crate::contacts::Contacts;
+
+use crate::dim::Dim;
 use crate::particles::Particles;
 
 /// Geometry and relative motion of particle j with respect to particle i.
@@ -63,20 +68,10 @@ impl PairKinematics {
         }
     }
 
-    /// The kinematics of a pair in `dim` dimensions.
-    #[inline]
-    pub fn between(p: &Particles, i: usize, j: usize, planar: bool) -> Self {
-        if planar {
-            Self::of_planar(p, i, j)
-        } else {
-            Self::of(p, i, j)
-        }
-    }
-
     /// Normal relative velocity (m/s), positive when the particles separate.
     #[inline]
-    pub fn normal_velocity(&self) -> f64 {
-        self.relative_velocity.dot(self.normal)
+    pub fn normal_velocity<D: Dim>(&self) -> f64 {
+        D::dot(self.relative_velocity, self.normal)
     }
 }
 
@@ -85,10 +80,14 @@ impl PairKinematics {
 /// loses is of second order in the rotation per step), then the tangential part of the relative
 /// velocity times Δt is added.
 #[inline]
-pub fn advance_shear(shear: DVec3, normal: DVec3, relative_velocity: DVec3, dt: f64) -> DVec3 {
+pub fn advance_shear<D: Dim>(
+    shear: DVec3,
+    normal: DVec3,
+    relative_velocity: DVec3,
+    dt: f64,
+) -> DVec3 {
     // Projecting the sum is projecting each term: P(u) + P(v)·Δt = P(u + v·Δt).
-    let advanced = shear + relative_velocity * dt;
-    advanced - normal * advanced.dot(normal)
+    D::tangential(shear + relative_velocity * dt, normal)
 }
 
 /// The tangential histories for a new list of candidates of a rigid body (particles, or
@@ -168,10 +167,10 @@ impl PairForce {
     /// A pair force from its normal part `normal_force` (positive = tension, pulling i towards j)
     /// and its tangential part `tangential_on_i` (force on i), applied at the contact point.
     #[inline]
-    pub fn new(kin: &PairKinematics, normal_force: f64, tangential_on_i: DVec3) -> Self {
+    pub fn new<D: Dim>(kin: &PairKinematics, normal_force: f64, tangential_on_i: DVec3) -> Self {
         Self {
-            on_i: kin.normal * normal_force + tangential_on_i,
-            moment_per_radius: kin.normal.cross(tangential_on_i),
+            on_i: D::in_plane(kin.normal * normal_force + tangential_on_i),
+            moment_per_radius: D::cross(kin.normal, tangential_on_i),
         }
     }
 
@@ -243,35 +242,54 @@ impl Incidence {
             });
     }
 
-    /// Adds every pair force to the force and torque of its two particles, in parallel over
-    /// particles and in a fixed order, so that results do not depend on the thread count.
-    pub fn gather(
+    /// Adds the pair forces of particle `i` to `force` and their torque on it (radius `r`) to
+    /// `torque`, in the incidence's fixed order.
+    #[inline]
+    fn add_to(
         &self,
+        i: usize,
+        r: f64,
         pair_forces: &[PairForce],
-        radius: &[f64],
-        force: &mut [DVec3],
-        torque: &mut [DVec3],
+        force: &mut DVec3,
+        torque: &mut DVec3,
     ) {
+        let mut moment = DVec3::ZERO;
+        for (k, side) in self.of(i) {
+            let pf = &pair_forces[k];
+            if side == 0 {
+                *force += pf.on_i;
+            } else {
+                *force -= pf.on_i;
+            }
+            moment += pf.moment_per_radius;
+        }
+        *torque += moment * r;
+    }
+}
+
+/// PairForces stage, after the bond and contact laws: sets every particle's force and torque
+/// to the sum of its bonds' and contacts' pair forces. One pass over the particles, in parallel
+/// and in a fixed order (results do not depend on the thread count); it is also the
+/// accumulators' reset (YADE's ForceResetter), so the systems after it add to a step's own
+/// forces.
+pub fn apply_pair_forces(mut assembly: Query<(&mut Particles, &Bonds, &Contacts)>) {
+    for (mut particles, bonds, contacts) in &mut assembly {
+        let Particles {
+            force,
+            torque,
+            radius,
+            ..
+        } = &mut *particles;
         force
             .par_iter_mut()
             .zip(torque.par_iter_mut())
             .enumerate()
             .with_min_len(512)
             .for_each(|(i, (f, t))| {
-                if self.range(i).is_empty() {
-                    return;
-                }
-                let mut moment = DVec3::ZERO;
-                for (k, side) in self.of(i) {
-                    let pf = &pair_forces[k];
-                    if side == 0 {
-                        *f += pf.on_i;
-                    } else {
-                        *f -= pf.on_i;
-                    }
-                    moment += pf.moment_per_radius;
-                }
-                *t += moment * radius[i];
+                (*f, *t) = (DVec3::ZERO, DVec3::ZERO);
+                let r = radius[i];
+                bonds.incidence.add_to(i, r, &bonds.forces, f, t);
+                contacts.incidence.add_to(i, r, &contacts.forces, f, t);
             });
     }
 }

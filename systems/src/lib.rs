@@ -6,8 +6,10 @@
 //! [`Contacts`](contacts::Contacts), [`NeighbourList`](neighbours::NeighbourList)), one entity per
 //! wall, and the resources of [`params`]; its schedule runs the [`Stage`](stages::Stage)s in order.
 
+pub mod benchmark;
 pub mod bonds;
 pub mod contacts;
+pub mod dim;
 pub mod fragments;
 pub mod heat;
 pub mod integration;

@@ -16,9 +16,9 @@ pub struct Particles {
     pub velocity: Vec<DVec3>,
     /// Angular velocity ω (rad/s); only its z component is used in 2D.
     pub angular_velocity: Vec<DVec3>,
-    /// Force accumulated in the Forces stage (N; 2D: N per m of thickness).
+    /// Force accumulated in the PairForces and Forces stages (N; 2D: N per m of thickness).
     pub force: Vec<DVec3>,
-    /// Torque accumulated in the Forces stage (N·m; 2D: per m of thickness).
+    /// Torque accumulated in the PairForces and Forces stages (N·m; 2D: per m of thickness).
     pub torque: Vec<DVec3>,
     /// Radius r (m).
     pub radius: Vec<f64>,

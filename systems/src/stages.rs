@@ -5,18 +5,23 @@
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::SingleThreadedExecutor;
 
+use crate::dim::{Dim, Planar, Spatial};
+use crate::params::Dimension;
 use crate::plugin::Physics;
-use crate::{bonds, contacts, integration, neighbours, Simulation};
+use crate::{bonds, contacts, integration, interaction, neighbours, Simulation};
 
 /// The stages of a step, in execution order.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Stage {
     /// Prescribed motion of rigid bodies (walls, tools) at the current time.
     Kinematics,
-    /// Verlet list maintenance, the walls' and tools' candidate particles, and the reset of the
-    /// force accumulators.
+    /// Verlet list maintenance and the walls' and tools' candidate particles.
     Neighbours,
-    /// Every system that adds to the particles' force and torque accumulators.
+    /// The particle-pair forces (bonds, then contacts), their sum set as each particle's force
+    /// and torque: the accumulators' reset (YADE's ForceResetter).
+    PairForces,
+    /// Every other system that adds to the particles' force and torque accumulators (walls,
+    /// tools, gravity, a user's physics).
     Forces,
     /// Time integration; consumes the accumulators and advances the clock.
     Integration,
@@ -41,6 +46,7 @@ pub fn stage_schedule() -> Schedule {
         (
             Stage::Kinematics,
             Stage::Neighbours,
+            Stage::PairForces,
             Stage::Forces,
             Stage::Integration,
             Stage::Heat,
@@ -53,24 +59,38 @@ pub fn stage_schedule() -> Schedule {
     schedule
 }
 
+/// The particles' leapfrog update in the Integration stage; systems that hold or drive
+/// particles run after it.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ParticleMotion;
+
 /// The bonded particles' mechanics (paper section 4): Verlet neighbours, bonds, frictional
-/// contacts, gravity and the leapfrog integration. Every simulation has it.
+/// contacts, gravity and the leapfrog integration. Every simulation has it; its force and
+/// integration systems are monomorphised for the scene's dimension.
 pub struct Mechanics;
 
 impl Physics for Mechanics {
     fn build(self, sim: &mut Simulation) {
-        sim.schedule.add_systems((
-            (neighbours::update_neighbours, integration::reset_forces)
-                .chain()
-                .in_set(Stage::Neighbours),
-            (
-                bonds::bond_forces,
-                contacts::contact_forces,
-                integration::gravity_forces,
-            )
-                .chain()
-                .in_set(Stage::Forces),
-            integration::integrate.in_set(Stage::Integration),
-        ));
+        match *sim.world.resource::<Dimension>() {
+            Dimension::D2 => add_mechanics::<Planar>(&mut sim.schedule),
+            Dimension::D3 => add_mechanics::<Spatial>(&mut sim.schedule),
+        }
     }
+}
+
+fn add_mechanics<D: Dim>(schedule: &mut Schedule) {
+    schedule.add_systems((
+        neighbours::update_neighbours.in_set(Stage::Neighbours),
+        (
+            bonds::bond_forces::<D>,
+            contacts::contact_forces::<D>,
+            interaction::apply_pair_forces,
+        )
+            .chain()
+            .in_set(Stage::PairForces),
+        integration::gravity_forces.in_set(Stage::Forces),
+        integration::integrate::<D>
+            .in_set(ParticleMotion)
+            .in_set(Stage::Integration),
+    ));
 }

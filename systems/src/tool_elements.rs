@@ -22,6 +22,7 @@ use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 
 use crate::contacts::frictional_contact;
+use crate::dim::Spatial;
 use crate::heat::tool_body::lattice_centres;
 use crate::interaction::{carry_shear, ContactRecord, PairForce, PairKinematics};
 use crate::neighbours::NeighbourList;
@@ -262,7 +263,6 @@ impl Physics for ElementToolPhysics {
                 .in_set(Stage::Neighbours),
             element_tool_forces
                 .after(crate::walls::wall_forces)
-                .after(crate::contacts::contact_forces)
                 .in_set(Stage::Forces),
         ));
     }
@@ -321,7 +321,7 @@ fn element_contact(
         relative_velocity: tool_velocity - (p.velocity[i] + p.angular_velocity[i].cross(n * r)),
     };
     let dashpot = damping.normal_dashpot(|| p.mass[i], tool.law.kn);
-    let out = frictional_contact(&kin, r, re, &tool.law, dashpot, *shear, clock.dt);
+    let out = frictional_contact::<Spatial>(&kin, r, re, &tool.law, dashpot, *shear, clock.dt);
     *shear = out.shear;
     let touch = ToolTouch {
         normal: -n,

@@ -10,6 +10,7 @@ use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 
 use crate::contacts::frictional_contact;
+use crate::dim::Spatial;
 use crate::interaction::{carry_shear, ContactRecord, PairForce, PairKinematics};
 use crate::neighbours::NeighbourList;
 use crate::params::{ContactLaw, Damping, SimClock};
@@ -298,7 +299,6 @@ impl Physics for ToolPhysics {
                 .in_set(Stage::Neighbours),
             tool_forces
                 .after(crate::walls::wall_forces)
-                .after(crate::contacts::contact_forces)
                 .in_set(Stage::Forces),
             spin_free_tools.in_set(Stage::Integration),
         ));
@@ -426,8 +426,9 @@ pub fn tool_forces(
                             - (p.velocity[i] + p.angular_velocity[i].cross(arm)),
                     };
                     let dashpot = damping.normal_dashpot(|| p.mass[i], tool.law.kn);
-                    let out =
-                        frictional_contact(&kin, r, 0.0, &tool.law, dashpot, *shear, clock.dt);
+                    let out = frictional_contact::<Spatial>(
+                        &kin, r, 0.0, &tool.law, dashpot, *shear, clock.dt,
+                    );
                     *shear = out.shear;
                     let record = ToolContactRecord {
                         particle: i as u32,

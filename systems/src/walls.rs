@@ -6,6 +6,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::contacts::frictional_contact;
+use crate::dim::Spatial;
 use crate::interaction::{carry_shear, ContactRecord, PairForce, PairKinematics};
 use crate::neighbours::NeighbourList;
 use crate::params::{ContactLaw, Damping, SimClock};
@@ -124,9 +125,7 @@ impl Physics for WallPhysics {
             refresh_wall_candidates
                 .after(crate::neighbours::update_neighbours)
                 .in_set(Stage::Neighbours),
-            wall_forces
-                .after(crate::contacts::contact_forces)
-                .in_set(Stage::Forces),
+            wall_forces.in_set(Stage::Forces),
         ));
     }
 }
@@ -185,8 +184,9 @@ pub fn wall_forces(
                             - (p.velocity[i] + p.angular_velocity[i].cross(arm)),
                     };
                     let dashpot = damping.normal_dashpot(|| p.mass[i], wall.law.kn);
-                    let out =
-                        frictional_contact(&kin, r, 0.0, &wall.law, dashpot, *shear, clock.dt);
+                    let out = frictional_contact::<Spatial>(
+                        &kin, r, 0.0, &wall.law, dashpot, *shear, clock.dt,
+                    );
                     *shear = out.shear;
                     let record = out.record.following(&ContactRecord::default(), clock.dt);
                     Some((i, out.force, record))

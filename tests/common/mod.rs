@@ -96,6 +96,35 @@ pub fn box_mesh(lo: DVec3, hi: DVec3) -> rockcut_systems::tool_geometry::ToolSur
     rockcut_systems::tool_geometry::ToolSurface::mesh(v, tris).expect("a box is closed and outward")
 }
 
+/// Runs the bond and contact laws of the simulation's dimension once and sets the particles'
+/// forces and torques to their sum.
+pub fn run_pair_forces(sim: &mut Simulation) {
+    use rockcut_systems::bonds::bond_forces;
+    use rockcut_systems::contacts::contact_forces;
+    use rockcut_systems::dim::{Planar, Spatial};
+    match *sim.world.resource::<Dimension>() {
+        Dimension::D2 => {
+            run_once(sim, bond_forces::<Planar>);
+            run_once(sim, contact_forces::<Planar>);
+        }
+        Dimension::D3 => {
+            run_once(sim, bond_forces::<Spatial>);
+            run_once(sim, contact_forces::<Spatial>);
+        }
+    }
+    run_once(sim, rockcut_systems::interaction::apply_pair_forces);
+}
+
+/// Runs the leapfrog update of the simulation's dimension once.
+pub fn run_integration(sim: &mut Simulation) {
+    use rockcut_systems::dim::{Planar, Spatial};
+    use rockcut_systems::integration::integrate;
+    match *sim.world.resource::<Dimension>() {
+        Dimension::D2 => run_once(sim, integrate::<Planar>),
+        Dimension::D3 => run_once(sim, integrate::<Spatial>),
+    }
+}
+
 /// Runs one system once on the simulation's world.
 pub fn run_once<M>(sim: &mut Simulation, system: impl IntoSystem<(), (), M>) {
     use bevy_ecs::system::RunSystemOnce;
