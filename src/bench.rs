@@ -46,12 +46,15 @@ pub struct BenchRow {
     pub particle_steps_per_s: f64,
     /// Intact bonds × steps per second.
     pub bond_steps_per_s: f64,
-    /// The optional physics the case runs (heat, wear, element tools).
+    /// The optional physics the case runs (heat, wear).
     pub physics: Vec<String>,
+    /// Whether a tool touched the rock before the timing began; null for the block.
+    pub engaged: Option<bool>,
 }
 
 /// What to measure.
 pub struct BenchPlan {
+    /// Block sizes (particles); none to time only scenes.
     pub sizes: Vec<usize>,
     pub threads: Vec<usize>,
     pub gaps: Vec<f64>,
@@ -149,12 +152,13 @@ fn measure(
         particle_steps_per_s: sps * particles as f64,
         bond_steps_per_s: sps * intact as f64,
         physics,
+        engaged: None,
     })
 }
 
 fn header() -> String {
     format!(
-        "{:<30} {:>3} {:>9} {:>8} {:>5} {:>7} {:>8} {:>9} {:>17} {:>17}",
+        "{:<44} {:>3} {:>9} {:>8} {:>5} {:>7} {:>8} {:>9} {:>17} {:>17}",
         "case",
         "dim",
         "particles",
@@ -169,13 +173,15 @@ fn header() -> String {
 }
 
 fn line(row: &BenchRow) -> String {
-    let case = if row.physics.is_empty() {
-        row.case.clone()
-    } else {
-        format!("{} (+{})", row.case, row.physics.join(", "))
-    };
+    let mut case = row.case.clone();
+    if !row.physics.is_empty() {
+        case += &format!(" (+{})", row.physics.join(", "));
+    }
+    if row.engaged == Some(false) {
+        case += " [not cutting yet]";
+    }
     format!(
-        "{:<30} {:>3} {:>9} {:>8} {:>5} {:>7.2} {:>8} {:>9.3} {:>17.3e} {:>17.3e}",
+        "{:<44} {:>3} {:>9} {:>8} {:>5} {:>7.2} {:>8} {:>9.3} {:>17.3e} {:>17.3e}",
         case,
         row.dim,
         row.particles,
@@ -256,7 +262,7 @@ pub fn run(plan: &BenchPlan, json: bool) -> Result<(), AppError> {
 }
 
 /// Rows for one scene: prepared as `rockcut run` prepares it, run until its first tool touches
-/// the rock (at most a tenth of its steps, and at most `MAX_APPROACH_STEPS`), then timed on each
+/// the rock (at most half its steps and `MAX_APPROACH_S` of wall time), then timed on each
 /// thread count. The notes say when it was engaged and what the whole run would take.
 fn scene_rows(
     path: &Path,
@@ -270,9 +276,9 @@ fn scene_rows(
     let mut ready = pool(most)?.install(|| ready(&file))?;
     let prepared_s = started.elapsed().as_secs_f64();
     let started = Instant::now();
-    const MAX_APPROACH_STEPS: u64 = 20_000;
-    let limit = (ready.steps / 10).clamp(1, MAX_APPROACH_STEPS);
-    let engaged = pool(most)?.install(|| run_until_engaged(&mut ready.sim, limit));
+    const MAX_APPROACH_S: f64 = 90.0;
+    let limit = (ready.steps / 2).max(1);
+    let engaged = pool(most)?.install(|| run_until_engaged(&mut ready.sim, limit, MAX_APPROACH_S));
     notes.push(format!(
         "{}: prepared in {prepared_s:.1} s; {} after {} steps ({:.1} s)",
         file.scene.name,
@@ -292,27 +298,38 @@ fn scene_rows(
     .filter(|(on, _)| *on)
     .map(|(_, name)| name.to_string())
     .collect();
-    threads
-        .iter()
-        .map(|&t| {
-            measure(
-                &file.scene.name,
-                &mut ready.sim,
-                t,
-                steps,
-                None,
-                physics.clone(),
-            )
-        })
-        .collect()
+    let mut rows = Vec::new();
+    for &t in threads {
+        let mut row = measure(
+            &file.scene.name,
+            &mut ready.sim,
+            t,
+            steps,
+            None,
+            physics.clone(),
+        )?;
+        row.engaged = Some(engaged);
+        rows.push(row);
+    }
+    if let Some(fastest) = rows.iter().map(|r| r.ms_per_step).reduce(f64::min) {
+        notes.push(format!(
+            "{}: its {} steps would take {:.1} min at its fastest rate above",
+            file.scene.name,
+            ready.steps,
+            ready.steps as f64 * fastest / 6.0e4
+        ));
+    }
+    Ok(rows)
 }
 
-/// Steps `sim` until some tool has a particle in contact, at most `limit` steps; whether one has.
-fn run_until_engaged(sim: &mut Simulation, limit: u64) -> bool {
+/// Steps `sim` until some tool has a particle in contact, at most `limit` steps and `seconds` of
+/// wall time; whether one has.
+fn run_until_engaged(sim: &mut Simulation, limit: u64, seconds: f64) -> bool {
     let touching = |sim: &Simulation| sim.tools().iter().any(|(_, _, load)| load.contacts > 0);
+    let started = Instant::now();
     for _ in 0..limit {
-        if touching(sim) {
-            return true;
+        if touching(sim) || started.elapsed().as_secs_f64() > seconds {
+            break;
         }
         sim.step();
     }

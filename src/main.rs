@@ -245,9 +245,12 @@ enum Command {
         /// Print the step rows as JSON.
         #[arg(long)]
         json: bool,
-        /// Particle counts to measure.
+        /// Particle counts of the blocks to measure.
         #[arg(long, value_delimiter = ',', default_value = "10000,100000")]
         sizes: Vec<usize>,
+        /// Time no block, only the scenes.
+        #[arg(long)]
+        no_blocks: bool,
         /// Thread counts to measure.
         #[arg(long, value_delimiter = ',', default_value = "1,2")]
         threads: Vec<usize>,
@@ -702,6 +705,7 @@ fn main() -> ExitCode {
         Command::Bench {
             json,
             sizes,
+            no_blocks,
             threads,
             gaps,
             scenes,
@@ -709,7 +713,7 @@ fn main() -> ExitCode {
             overheads,
         } => rockcut::bench::run(
             &rockcut::bench::BenchPlan {
-                sizes,
+                sizes: if no_blocks { Vec::new() } else { sizes },
                 threads,
                 gaps,
                 scenes: rockcut::bench::scene_list(&scenes),
