@@ -66,7 +66,8 @@ pub struct BenchPlan {
 }
 
 /// The shipped scenes that cut rock, at the scale the paper's scenes are quick (`*_quick`) and
-/// at full scale: `quick`, `full`, `none`, or file paths.
+/// at full scale: `quick`, `full`, `none`, or file paths. Shipped scenes are looked up in
+/// `scenes/` of the working directory; those not there are skipped with a warning.
 pub fn scene_list(choice: &[String]) -> Vec<PathBuf> {
     const QUICK: [&str; 8] = [
         "pick_cut_2d",
@@ -85,9 +86,20 @@ pub fn scene_list(choice: &[String]) -> Vec<PathBuf> {
         "disc_linear_cut_3d",
     ];
     let shipped = |names: &[&str]| -> Vec<PathBuf> {
-        names
+        let paths = names
             .iter()
-            .map(|n| Path::new("scenes").join(format!("{n}.ron")))
+            .map(|n| Path::new("scenes").join(format!("{n}.ron")));
+        paths
+            .filter(|p| {
+                let found = p.exists();
+                if !found {
+                    eprintln!(
+                        "bench: {} not found, skipped (run from the source tree, or name scene files with --scenes)",
+                        p.display()
+                    );
+                }
+                found
+            })
             .collect()
     };
     choice
@@ -313,13 +325,22 @@ fn scene_rows(
     }
     if let Some(fastest) = rows.iter().map(|r| r.ms_per_step).reduce(f64::min) {
         notes.push(format!(
-            "{}: its {} steps would take {:.1} min at its fastest rate above",
+            "{}: its {} steps would take {} at its fastest rate above",
             file.scene.name,
             ready.steps,
-            ready.steps as f64 * fastest / 6.0e4
+            duration(ready.steps as f64 * fastest / 1e3)
         ));
     }
     Ok(rows)
+}
+
+/// `seconds` in seconds below a minute, else in minutes.
+fn duration(seconds: f64) -> String {
+    if seconds < 60.0 {
+        format!("{seconds:.0} s")
+    } else {
+        format!("{:.1} min", seconds / 60.0)
+    }
 }
 
 /// Steps `sim` until some tool has a particle in contact, at most `limit` steps and `seconds` of
