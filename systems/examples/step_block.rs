@@ -6,7 +6,8 @@
 //! ```
 //!
 //! Arguments: dimension (2 or 3), particles, bond gap, steps, and `parts` for the time of each
-//! part of the step. Prints the step rate. The packing
+//! part of the step. Prints the step rate. With `SORT=1` in the environment the particles are
+//! renumbered by cell before bonding (the memory-locality experiment). The packing
 //! (most of the time of a short run) is kept in the system's temporary folder for the next run.
 
 use std::time::Instant;
@@ -119,20 +120,27 @@ fn cached_block(dim: Dimension, n: usize) -> Particles {
         }
     };
     let count = positions.len();
-    let (positions, radii) = if std::env::var("SORT").is_ok() {
-        let cell = 3e-3;
-        let key = |x: DVec3| {
-            let c = (x / cell).floor();
-            ((c.z as i64 * 100000 + c.y as i64) * 100000 + c.x as i64) as i64
-        };
-        let mut order: Vec<usize> = (0..count).collect();
-        order.sort_by_key(|&i| key(positions[i]));
-        (
-            order.iter().map(|&i| positions[i]).collect(),
-            order.iter().map(|&i| radii[i]).collect(),
-        )
+    let (positions, radii) = if std::env::var_os("SORT").is_some() {
+        in_cell_order(positions, radii)
     } else {
         (positions, radii)
     };
     Particles::new(dim, positions, radii, vec![0; count], &[material(dim)])
+}
+
+/// The particles renumbered by 3 mm cell, row after row: the memory-locality experiment of
+/// docs/performance.md (`SORT=1`).
+fn in_cell_order(positions: Vec<DVec3>, radii: Vec<f64>) -> (Vec<DVec3>, Vec<f64>) {
+    const CELL: f64 = 3e-3;
+    const ROW: i64 = 100_000;
+    let key = |x: DVec3| {
+        let c = (x / CELL).floor();
+        (c.z as i64 * ROW + c.y as i64) * ROW + c.x as i64
+    };
+    let mut order: Vec<usize> = (0..positions.len()).collect();
+    order.sort_by_key(|&i| key(positions[i]));
+    (
+        order.iter().map(|&i| positions[i]).collect(),
+        order.iter().map(|&i| radii[i]).collect(),
+    )
 }

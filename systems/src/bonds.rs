@@ -191,10 +191,9 @@ pub fn bond_forces<D: Dim>(
     clock: Res<SimClock>,
     damping: Res<Damping>,
     materials: Res<Materials>,
-    mut assembly: Query<(&mut Particles, &mut Bonds)>,
+    mut assembly: Query<(&Particles, &mut Bonds)>,
 ) {
-    for (particles, mut bonds) in &mut assembly {
-        let p = &*particles;
+    for (p, mut bonds) in &mut assembly {
         let Bonds {
             laws,
             list,

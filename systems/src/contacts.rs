@@ -140,10 +140,9 @@ pub fn contact_forces<D: Dim>(
     clock: Res<SimClock>,
     damping: Res<Damping>,
     materials: Res<Materials>,
-    mut assembly: Query<(&mut Particles, &mut Contacts)>,
+    mut assembly: Query<(&Particles, &mut Contacts)>,
 ) {
-    for (particles, mut contacts) in &mut assembly {
-        let p = &*particles;
+    for (p, mut contacts) in &mut assembly {
         let Contacts {
             list,
             forces,

@@ -2,7 +2,8 @@
 //! arithmetic of the hot loops, written once for discs in the x–y plane ([`Planar`]) and once
 //! for spheres ([`Spatial`]). The mechanics' systems are generic over [`Dim`] and monomorphised,
 //! so a 2D step does no z arithmetic and tests no `planar` flag per pair; the one dispatch is
-//! where [`crate::stages::Mechanics`] reads the scene's [`Dimension`].
+//! where [`crate::stages::Mechanics`] reads the scene's
+//! [`Dimension`](crate::params::Dimension).
 //!
 //! State is still stored as 3-vectors (z = 0 in 2D). [`Planar`] computes the components a
 //! [`Spatial`] computation would give on such vectors with the same operations in the same
@@ -11,13 +12,10 @@
 use glam::DVec3;
 
 use crate::interaction::PairKinematics;
-use crate::params::Dimension;
 use crate::particles::Particles;
 
 /// Vector arithmetic of one dimension on the assembly's 3-vectors.
 pub trait Dim: Copy + Send + Sync + 'static {
-    const DIMENSION: Dimension;
-
     /// Geometry and relative surface velocity of particle j with respect to particle i.
     fn kinematics(p: &Particles, i: usize, j: usize) -> PairKinematics;
 
@@ -56,8 +54,6 @@ pub struct Planar;
 pub struct Spatial;
 
 impl Dim for Planar {
-    const DIMENSION: Dimension = Dimension::D2;
-
     #[inline]
     fn kinematics(p: &Particles, i: usize, j: usize) -> PairKinematics {
         PairKinematics::of_planar(p, i, j)
@@ -91,8 +87,6 @@ impl Dim for Planar {
 }
 
 impl Dim for Spatial {
-    const DIMENSION: Dimension = Dimension::D3;
-
     #[inline]
     fn kinematics(p: &Particles, i: usize, j: usize) -> PairKinematics {
         PairKinematics::of(p, i, j)
