@@ -15,14 +15,14 @@ use crate::plot::{LinePlot, Series};
 
 /// One tool's temperature history: rows of t (s), peak, capacity-weighted mean and the peak
 /// of the nodes its contacts heated in that step (°C; NaN when nothing touched it).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct ToolTemperatures {
     pub name: String,
     pub rows: Vec<[f64; 4]>,
 }
 
 /// Temperatures sampled every `interval` steps (Output stage).
-#[derive(Resource, Clone, Debug)]
+#[derive(Resource, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct TemperatureHistory {
     pub interval: u64,
     pub tools: Vec<ToolTemperatures>,

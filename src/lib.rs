@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod calibrate;
+pub mod checkpoint_file;
 pub mod element_output;
 pub mod element_tools;
 pub mod heat_output;
@@ -23,5 +24,6 @@ pub mod scene_edit;
 pub mod setup;
 pub mod study;
 pub mod tool_shapes;
+pub mod vtk_output;
 pub mod wear_output;
 pub mod wear_section;

@@ -3,16 +3,16 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 use clap::{Parser, Subcommand};
 
 use rockcut::calibrate;
+use rockcut::checkpoint_file::CheckpointEvery;
 use rockcut::lab::{parse_radii, LabOptions, LabOverrides, LabTest};
 use rockcut::lab_conductivity;
 use rockcut::lab_series::run_lab_series;
 use rockcut::material_file::MaterialFile;
-use rockcut::run::{run_scene, AppError, RerunMode, RunOptions};
+use rockcut::run::{resume_run, run_scene, AppError, RerunMode, RunOptions, RunSummary};
 use rockcut::scene::SceneFile;
 use rockcut::scene_edit::Setting;
 use rockcut::setup::prepare;
@@ -64,6 +64,25 @@ enum Command {
         /// time.end=Seconds(0.002); repeatable. Lists step by index or by name (tools.pick).
         #[arg(long = "set", value_name = "PATH=VALUE")]
         settings: Vec<Setting>,
+        /// Save the complete state every T (5000steps, 90s, 10min, 2h of wall-clock time) as
+        /// checkpoint.rcp, so that `rockcut resume` continues a killed run; Ctrl-C always saves.
+        #[arg(long, value_name = "T")]
+        checkpoint_every: Option<CheckpointEvery>,
+        /// Write ParaView frames every N steps: vtk/*.vtu (particles), vtk/*.vtp (broken bonds,
+        /// tool surfaces) and run.pvd (the time series to open).
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+        vtk: Option<u64>,
+    },
+    /// Continue a run killed or stopped with Ctrl-C from its checkpoint.rcp, with the options it
+    /// was started with; it ends as the uninterrupted run would have, bit for bit.
+    Resume {
+        run_dir: PathBuf,
+        /// Worker threads [default: all cores]; the result does not depend on them.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress line.
+        #[arg(long)]
+        quiet: bool,
     },
     /// A virtual laboratory test of a rock material file: E, ν and σc (ucs) or σt (brazilian),
     /// with summary.json, curve.csv and curve.png; or the effective thermal conductivity
@@ -349,8 +368,30 @@ fn check(path: &std::path::Path) -> Result<(), AppError> {
     Ok(())
 }
 
+/// One line on a finished (or interrupted) run.
+fn report_run(out: &std::path::Path, summary: &RunSummary) {
+    println!(
+        "{}: {} steps of {} particles in {:.1} s ({:.2} M particle-steps/s), {} of {} bonds broken{}",
+        out.display(),
+        summary.steps,
+        summary.particles,
+        summary.wall_seconds,
+        summary.particle_steps_per_s / 1e6,
+        summary.bonds_broken,
+        summary.bonds_initial,
+        if summary.completed {
+            String::new()
+        } else {
+            format!(" (interrupted: continue with `rockcut resume {}`)", out.display())
+        }
+    );
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Ctrl-C ends a run cleanly at its next step: the outputs of the steps done are written and
+    // a checkpoint is saved; the command then exits with 130.
+    let stop = stop_on_ctrl_c();
     let result = match cli.command {
         Command::Check { scene } => check(&scene),
         Command::Run {
@@ -361,6 +402,8 @@ fn main() -> ExitCode {
             rerun,
             quiet,
             settings,
+            checkpoint_every,
+            vtk,
         } => (|| {
             let mode = parse_rerun(&rerun)?;
             let file = SceneFile::load_with(&scene, &settings)?;
@@ -368,26 +411,25 @@ fn main() -> ExitCode {
                 eprintln!("warning: {w}");
             }
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&file.scene.name));
-            // Ctrl-C ends the run cleanly: the outputs of the steps done are still written.
-            let stop = stop_on_ctrl_c();
             let opts = RunOptions {
                 out: out.clone(),
                 steps,
                 rerun: mode,
                 progress: !quiet,
+                checkpoint_every,
+                vtk_every: vtk,
             };
-            let summary = thread_pool(threads)?.install(|| run_scene(&file, &opts, &stop))?;
-            println!(
-                "{}: {} steps of {} particles in {:.1} s ({:.2} M particle-steps/s), {} of {} bonds broken{}",
-                out.display(),
-                summary.steps,
-                summary.particles,
-                summary.wall_seconds,
-                summary.particle_steps_per_s / 1e6,
-                summary.bonds_broken,
-                summary.bonds_initial,
-                if summary.completed { "" } else { " (interrupted)" }
-            );
+            let summary = thread_pool(threads)?.install(|| run_scene(&file, &opts, stop))?;
+            report_run(&out, &summary);
+            Ok(())
+        })(),
+        Command::Resume {
+            run_dir,
+            threads,
+            quiet,
+        } => (|| {
+            let summary = thread_pool(threads)?.install(|| resume_run(&run_dir, !quiet, stop))?;
+            report_run(&run_dir, &summary);
             Ok(())
         })(),
         Command::Lab {
@@ -435,9 +477,8 @@ fn main() -> ExitCode {
                         progress: !quiet,
                         command_line: format!("rockcut {}", command.join(" ")),
                     };
-                    let stop = stop_on_ctrl_c();
                     let outcome = thread_pool(threads)?.install(|| {
-                        lab_conductivity::run_command(&cmd, &Default::default(), &stop)
+                        lab_conductivity::run_command(&cmd, &Default::default(), stop)
                     })?;
                     println!("{}", outcome.report);
                     println!("outputs in {}", outcome.out.display());
@@ -464,7 +505,6 @@ fn main() -> ExitCode {
                     format!("{test:?}").to_lowercase()
                 ))
             });
-            let stop = stop_on_ctrl_c();
             let opts = LabOptions {
                 rerun: mode,
                 recording: Some(out.join("recording.rrd")),
@@ -474,7 +514,7 @@ fn main() -> ExitCode {
             std::fs::create_dir_all(&out)
                 .map_err(|e| AppError(format!("{}: cannot create: {e}", out.display())))?;
             let series =
-                thread_pool(threads)?.install(|| run_lab_series(&file, test, &opts, &stop))?;
+                thread_pool(threads)?.install(|| run_lab_series(&file, test, &opts, stop))?;
             series.write(&out)?;
             println!("{}", series.report());
             println!("outputs in {}", out.display());
@@ -508,9 +548,8 @@ fn main() -> ExitCode {
             let dim = file.material.dimension;
             let out = out.unwrap_or_else(|| default_table(dim));
             // Ctrl-C ends the running lab test; the rows finished before it make the table.
-            let stop = stop_on_ctrl_c();
             let table = thread_pool(threads)?.install(|| {
-                calibrate::sweep(&file.material, &plan, &stop, |line| println!("{line}"))
+                calibrate::sweep(&file.material, &plan, stop, |line| println!("{line}"))
             })?;
             calibrate::write_table(&table, &out)?;
             println!("wrote {} and its plots", out.display());
@@ -603,9 +642,8 @@ fn main() -> ExitCode {
                 max_iterations: iterations,
             };
             // Ctrl-C ends the running verification run; the best finished one is written.
-            let stop = stop_on_ctrl_c();
             let (material, report) = thread_pool(threads)?.install(|| {
-                calibrate::calibrate(&base, &table, &request, &stop, |line| println!("{line}"))
+                calibrate::calibrate(&base, &table, &request, stop, |line| println!("{line}"))
             })?;
             let command: Vec<String> = std::env::args().skip(1).collect();
             let command = format!("rockcut {}", command.join(" "));
@@ -724,6 +762,7 @@ fn main() -> ExitCode {
         ),
     };
     match result {
+        Ok(()) if stop.load(Ordering::Relaxed) => ExitCode::from(130),
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
@@ -733,11 +772,15 @@ fn main() -> ExitCode {
 }
 
 /// A flag that Ctrl-C raises: the running simulation ends at its next step and what it finished
-/// is kept.
-fn stop_on_ctrl_c() -> Arc<AtomicBool> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    // A second handler cannot be set; one command sets it once.
-    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
-    stop
+/// is kept. A second Ctrl-C (or one while a scene is still packing) quits at once.
+fn stop_on_ctrl_c() -> &'static AtomicBool {
+    static STOP: AtomicBool = AtomicBool::new(false);
+    let _ = ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::Relaxed) {
+            eprintln!("\nquit");
+            std::process::exit(130);
+        }
+        eprintln!("\nstopping at the next step (Ctrl-C again to quit now)");
+    });
+    &STOP
 }

@@ -36,11 +36,14 @@ pub fn write_files_into(out: &Path, files: &[(&str, Vec<u8>)]) -> Result<(), cra
 }
 
 /// Writes `contents` to `path` through a temporary file in the same folder and a rename, so that
-/// a reader (or a crash) never sees a half-written file.
+/// a reader (or a crash) never sees a half-written file. The temporary name is unique to the
+/// process and the call, so that two writers of one folder do not collide.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
+    static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let dir = path.parent().unwrap_or(Path::new("."));
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp: PathBuf = dir.join(format!(".{name}.partial"));
+    let call = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp: PathBuf = dir.join(format!(".{name}.{}.{call}.partial", std::process::id()));
     {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(contents)?;
@@ -49,8 +52,70 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
     std::fs::rename(&tmp, path)
 }
 
+/// What `rockcut run` writes into a run folder, by name or by extension.
+const RUN_OUTPUT_NAMES: [&str; 5] = [
+    "summary.json",
+    "scene.ron",
+    "checkpoint.rcp",
+    "report.html",
+    "run.pvd",
+];
+const RUN_OUTPUT_EXTENSIONS: [&str; 7] = ["csv", "png", "stl", "obj", "rrd", "vtu", "vtp"];
+
+/// Makes `out` ready for a new run: created, and the outputs of an earlier run there removed
+/// (only when it is a run folder: one holding a `summary.json` or a `scene.ron`), so that no
+/// old file passes for this run's.
+pub fn clear_run_folder(out: &Path) -> Result<(), crate::run::AppError> {
+    let io = |what: &str, path: &Path, e: std::io::Error| {
+        crate::run::AppError(format!("{}: cannot {what}: {e}", path.display()))
+    };
+    std::fs::create_dir_all(out).map_err(|e| io("create the output folder", out, e))?;
+    let is_run_folder = ["summary.json", "scene.ron"]
+        .iter()
+        .any(|n| out.join(n).exists());
+    if !is_run_folder {
+        return Ok(());
+    }
+    let entries = std::fs::read_dir(out).map_err(|e| io("list", out, e))?;
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let ours = RUN_OUTPUT_NAMES.contains(&name.as_str())
+            || path
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| RUN_OUTPUT_EXTENSIONS.contains(&e));
+        if ours && path.is_file() {
+            std::fs::remove_file(&path).map_err(|e| io("remove the old output", &path, e))?;
+        } else if name == crate::vtk_output::VTK_FOLDER && path.is_dir() {
+            std::fs::remove_dir_all(&path).map_err(|e| io("remove the old output", &path, e))?;
+        }
+    }
+    Ok(())
+}
+
+/// A 64-bit FNV-1a hash of every particle's position, velocity and spin, bit for bit, as hex:
+/// two runs with equal digests ended in the same state.
+pub fn state_digest(particles: &Particles) -> String {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    let vectors = particles
+        .position
+        .iter()
+        .chain(&particles.velocity)
+        .chain(&particles.angular_velocity);
+    for v in vectors {
+        for x in v.to_array() {
+            for byte in x.to_bits().to_le_bytes() {
+                hash ^= u64::from(byte);
+                hash = hash.wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    format!("{hash:016x}")
+}
+
 /// One wall's force time series: rows of t, F (N) and M (N·m) exerted by the particles.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct WallSeries {
     pub name: String,
     pub normal: DVec3,
@@ -58,7 +123,7 @@ pub struct WallSeries {
 }
 
 /// One tool's force history: the global rows as for a wall, and the force in the tool's frame.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ToolSeries {
     pub series: WallSeries,
     pub frame: ToolFrame,
@@ -67,7 +132,7 @@ pub struct ToolSeries {
 }
 
 /// Force history of every wall and tool, sampled every `interval` steps (Output stage).
-#[derive(Resource, Clone, Debug)]
+#[derive(Resource, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ForceHistory {
     pub interval: u64,
     pub walls: Vec<WallSeries>,
@@ -99,7 +164,7 @@ impl ForceHistory {
             .map(|s| (Self::csv_name(s), Self::csv(s)))
             .collect();
         for t in &self.tools {
-            let [a, b, c] = t.frame.labels;
+            let [a, b, c] = &t.frame.labels;
             let mut s = format!("t,{a},{b},{c}\n");
             for r in &t.frame_rows {
                 s.push_str(&format!(
@@ -252,7 +317,7 @@ impl ToolForceSummary {
                 let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>()
                     / values.len().max(1) as f64;
                 ComponentStats {
-                    component: t.frame.labels[c].to_owned(),
+                    component: t.frame.labels[c].clone(),
                     mean_n: mean,
                     peak_n: values.iter().cloned().fold(f64::MIN, f64::max).max(0.0),
                     std_n: var.sqrt(),

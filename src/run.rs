@@ -1,4 +1,5 @@
-//! `rockcut run`: steps a scene with progress, streams it to Rerun and writes the outputs.
+//! `rockcut run` and `rockcut resume`: steps a scene with progress, streams it to Rerun, writes
+//! the outputs as it goes and checkpoints it so that a killed run can be continued.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -12,19 +13,21 @@ use rockcut_systems::fragments::Clusters;
 use rockcut_systems::packing::PackingStats;
 use rockcut_systems::{Simulation, Stage};
 
+use crate::checkpoint_file::{CheckpointEvery, CheckpointFile, CHECKPOINT_NAME};
 use crate::element_output::log_element_tools_to_rerun;
 use crate::heat_output::{record_temperatures, HeatSummary, TemperatureHistory};
 use crate::output::{
-    record_forces, write_atomic, EndState, ForceHistory, FragmentSummary, ToolForceSummary,
-    WallForceSummary,
+    clear_run_folder, record_forces, state_digest, write_atomic, EndState, ForceHistory,
+    FragmentSummary, ToolForceSummary, WallForceSummary,
 };
-use crate::rerun_log::{attach_logger, close_stream, open_stream};
+use crate::rerun_log::{attach_logger, close_stream, open_stream, RerunLogger};
 use crate::scene::SceneFile;
 use crate::setup::{ready, Ready};
+use crate::vtk_output::{VtkFrame, VtkSeries};
 use crate::wear_output::{record_wear, worn_tool_files, WearHistory, WearSummary};
 
 /// Where the Rerun stream goes.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum RerunMode {
     Off,
     /// `recording.rrd` in the output folder.
@@ -37,6 +40,7 @@ impl RerunMode {
     pub const DEFAULT_URL: &'static str = "rerun+http://127.0.0.1:9876/proxy";
 }
 
+#[derive(Clone, Debug)]
 pub struct RunOptions {
     pub out: PathBuf,
     /// Overrides the scene's step count.
@@ -44,6 +48,37 @@ pub struct RunOptions {
     pub rerun: RerunMode,
     /// Show a progress line on standard error.
     pub progress: bool,
+    /// How often the complete state is saved for `rockcut resume` (it is also saved when the run
+    /// is interrupted).
+    pub checkpoint_every: Option<CheckpointEvery>,
+    /// Steps between ParaView (VTK) frames.
+    pub vtk_every: Option<u64>,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        Self {
+            out: PathBuf::from("runs/run"),
+            steps: None,
+            rerun: RerunMode::Off,
+            progress: false,
+            checkpoint_every: None,
+            vtk_every: None,
+        }
+    }
+}
+
+/// Where a run stands; `summary.json` says it from the first moment of the run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunStatus {
+    /// Still running (or killed while running: the figures are those of the last flush).
+    Running,
+    /// Stopped by Ctrl-C; `rockcut resume` continues it.
+    Interrupted,
+    /// Stopped because the state went non-finite.
+    Unstable,
+    Completed,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -54,6 +89,7 @@ pub struct RunSummary {
     /// rockcut's version.
     pub version: String,
     pub dimension: String,
+    pub status: RunStatus,
     pub completed: bool,
     pub particles: usize,
     pub bonds_initial: usize,
@@ -61,10 +97,18 @@ pub struct RunSummary {
     pub dt_s: f64,
     pub critical_dt_s: f64,
     pub steps: u64,
+    /// The steps the run was asked for.
+    pub steps_planned: u64,
     pub simulated_time_s: f64,
+    /// Wall-clock time of the stepping, over every resumed part.
     pub wall_seconds: f64,
+    /// Of this part of the run (since its start or its last resume).
     pub particle_steps_per_s: f64,
     pub threads: usize,
+    /// The step a resumed run continued from; null for a run from the start.
+    pub resumed_from_step: Option<u64>,
+    /// A hash of every particle's position, velocity and spin bits: equal digests, equal runs.
+    pub state_digest: String,
     pub neighbour_rebuilds: u64,
     pub packings: Vec<PackingStats>,
     pub walls: Vec<WallForceSummary>,
@@ -101,209 +145,412 @@ impl From<crate::scene::SceneError> for AppError {
     }
 }
 
-fn io_error(path: &Path, what: &str, e: std::io::Error) -> AppError {
+pub(crate) fn io_error(path: &Path, what: &str, e: std::io::Error) -> AppError {
     AppError(format!("{}: cannot {what}: {e}", path.display()))
 }
 
 /// Runs a scene to its end (or until `stop` is raised) and writes the outputs into `opts.out`:
-/// `summary.json`, `forces_<wall>.csv` and, with `RerunMode::Save`, `recording.rrd`.
+/// `summary.json` (from the start, marked running until the end), `forces_<wall>.csv`, and
+/// with the options a Rerun recording, VTK frames and checkpoints.
 pub fn run_scene(
     file: &SceneFile,
     opts: &RunOptions,
     stop: &AtomicBool,
 ) -> Result<RunSummary, AppError> {
-    std::fs::create_dir_all(&opts.out)
-        .map_err(|e| io_error(&opts.out, "create the output folder", e))?;
-    // A summary left by an earlier run here must not pass for this run's if this one fails.
-    let summary_path = opts.out.join("summary.json");
-    if summary_path.exists() {
-        std::fs::remove_file(&summary_path).map_err(|e| io_error(&summary_path, "remove", e))?;
-    }
-    let Ready {
-        mut sim,
-        tool_frames,
-        packings,
-        critical_dt,
-        steps: scene_steps,
-    } = ready(file)?;
-    let scene_copy = opts.out.join("scene.ron");
-    write_atomic(&scene_copy, file.text.as_bytes())
-        .map_err(|e| io_error(&scene_copy, "write", e))?;
-    let scene = &file.scene;
-    let steps = opts.steps.unwrap_or(scene_steps);
-    let dt = sim.clock().dt;
-    let initial_clusters = Clusters::of(sim.particles().len(), sim.bonds());
-    sim.world
-        .insert_resource(ForceHistory::new(scene.output.force_interval, tool_frames));
-    sim.schedule
-        .add_systems(record_forces.in_set(Stage::Output));
-    if scene.heat.is_some() {
-        sim.world
-            .insert_resource(TemperatureHistory::new(scene.output.force_interval));
-        sim.schedule
-            .add_systems(record_temperatures.in_set(Stage::Output));
-    }
-    if scene.wear.is_some() {
-        sim.world
-            .insert_resource(WearHistory::new(scene.output.force_interval));
-        sim.schedule.add_systems(record_wear.in_set(Stage::Output));
-    }
-    let export_interval = scene.wear.as_ref().and_then(|w| w.export_interval);
-
-    let recording_path = opts.out.join("recording.rrd");
-    let rec = open_stream(&opts.rerun, &recording_path)?;
-    if let Some(rec) = &rec {
-        attach_logger(
-            &mut sim,
-            rec.clone(),
-            scene.output.rerun_interval,
-            scene.output.color_by,
-        )?;
-        sim.schedule
-            .add_systems(log_element_tools_to_rerun.in_set(Stage::Output));
-    }
-
-    let mut progress = Progress::new(steps, opts.progress);
-    let started = Instant::now();
-    let mut last_flush = Instant::now();
-    let mut completed = true;
-    for _ in 0..steps {
-        if stop.load(Ordering::Relaxed) {
-            completed = false;
-            break;
-        }
-        sim.step();
-        progress.update(&sim);
-        let step = sim.clock().step;
-        if step.is_multiple_of(1000) || step == steps {
-            if let Some(i) = sim.particles().first_non_finite() {
-                progress.finish();
-                write_series(&sim, &opts.out)?;
-                return Err(AppError(format!(
-                    "the run went unstable: at step {step} particle {i} has a non-finite position or velocity; \
-                     use a smaller time step (dt: Auto(safety: 0.3)) or check the stiffnesses; \
-                     the force histories up to here are in {}",
-                    opts.out.display()
-                )));
-            }
-        }
-        if export_interval.is_some_and(|n| step.is_multiple_of(n)) {
-            let files = worn_tool_files(&sim, &format!("_{step:08}"), false);
-            write_files(&opts.out, &files)?;
-        }
-        if last_flush.elapsed() > Duration::from_secs(10) {
-            write_series(&sim, &opts.out)?;
-            last_flush = Instant::now();
-        }
-    }
-    progress.finish();
-    let wall_seconds = started.elapsed().as_secs_f64();
-    write_series(&sim, &opts.out)?;
-    write_files(&opts.out, &worn_tool_files(&sim, "", true))?;
-
-    let clock = sim.clock();
-    // Particles are laid out specimen after specimen; each specimen's rock has its own porosity.
-    let specimen_ends: Vec<(usize, f64)> = packings
-        .iter()
-        .scan(0, |end, p| {
-            *end += p.particles;
-            let porosity = if p.bulk_porosity.is_finite() {
-                p.bulk_porosity
-            } else {
-                p.porosity
-            };
-            Some((*end, porosity))
-        })
-        .collect();
-    let porosity_of = |i: usize| {
-        specimen_ends
-            .iter()
-            .find(|(end, _)| i < *end)
-            .map_or(0.0, |&(_, p)| p)
-    };
-    let end_state = EndState::of(
-        scene.dimension,
-        sim.particles(),
-        sim.bonds(),
-        &initial_clusters,
-        porosity_of,
-    );
-    let fragments = FragmentSummary::of(&end_state);
-    write_files(
-        &opts.out,
-        &[
-            (
-                "fragments.csv".into(),
-                end_state.fragments_csv().into_bytes(),
-            ),
-            (
-                "particles_end.csv".into(),
-                end_state.particles_csv(sim.particles()).into_bytes(),
-            ),
-        ],
-    )?;
-    let history = sim.world.resource::<ForceHistory>();
-    let tools: Vec<ToolForceSummary> = history
-        .tools
-        .iter()
-        .zip(sim.tools())
-        .map(|(t, (_, _, load))| ToolForceSummary::of(t, load.work, scene.output.steady_from))
-        .collect();
-    let cutting_work_j: f64 = tools.iter().map(|t| t.work_j).sum();
-    let specific_energy_j_per_m3 = (fragments.detached_rock_volume_m3 > 0.0 && !tools.is_empty())
-        .then(|| cutting_work_j / fragments.detached_rock_volume_m3);
-    let summary = RunSummary {
-        scene: scene.name.clone(),
-        scene_file: file.path.display().to_string(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        dimension: format!("{:?}", scene.dimension),
-        completed,
-        particles: sim.particles().len(),
-        bonds_initial: sim.bonds().list.len(),
-        bonds_broken: sim.bonds().broken_count(),
-        dt_s: dt,
-        critical_dt_s: critical_dt,
-        steps: clock.step,
-        simulated_time_s: clock.time,
-        wall_seconds,
-        particle_steps_per_s: sim.particles().len() as f64 * clock.step as f64
-            / wall_seconds.max(1e-9),
-        threads: rayon::current_num_threads(),
-        neighbour_rebuilds: sim.neighbours().rebuilds,
-        packings,
-        walls: history.walls.iter().map(WallForceSummary::of).collect(),
-        tools,
-        fragments,
-        cutting_work_j,
-        specific_energy_j_per_m3,
-        heat: HeatSummary::of(&sim),
-        wear: WearSummary::of(&sim),
-        recording: (opts.rerun == RerunMode::Save).then(|| recording_path.display().to_string()),
-        reference: scene.reference.clone(),
-    };
-    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    let path = opts.out.join("summary.json");
-    write_atomic(&path, json.as_bytes()).map_err(|e| io_error(&path, "write", e))?;
-    // The outputs are on disk before the stream is flushed, so an absent viewer loses nothing.
-    if let Some(rec) = rec {
-        close_stream(&mut sim, rec, &opts.rerun);
-    }
-    Ok(summary)
+    clear_run_folder(&opts.out)?;
+    write_preparing_summary(file, &opts.out)?;
+    let mut run = Run::start(file, opts, None)?;
+    run.attach_outputs()?;
+    run.go(stop)
 }
 
-fn write_series(sim: &Simulation, out: &Path) -> Result<(), AppError> {
-    let history = sim.world.resource::<ForceHistory>();
-    for (name, contents) in history.files() {
-        let path = out.join(name);
-        write_atomic(&path, contents.as_bytes()).map_err(|e| io_error(&path, "write", e))?;
+/// Continues the run in `dir` from its checkpoint, with the options it was started with
+/// (`progress` and `threads` are this call's).
+pub fn resume_run(dir: &Path, progress: bool, stop: &AtomicBool) -> Result<RunSummary, AppError> {
+    let checkpoint = CheckpointFile::read(dir)?;
+    let file = SceneFile::parse(&checkpoint.scene_path, checkpoint.scene_text.clone())?;
+    let opts = RunOptions {
+        out: dir.to_owned(),
+        progress,
+        ..checkpoint.options()
+    };
+    let mut run = Run::start(&file, &opts, Some(&checkpoint))?;
+    run.sim
+        .restore(&checkpoint.state)
+        .map_err(|e| AppError(format!("{}: {e}", dir.join(CHECKPOINT_NAME).display())))?;
+    run.attach_outputs()?;
+    run.go(stop)
+}
+
+/// A run in progress: the simulation with its output systems, and what the summary needs.
+struct Run<'a> {
+    sim: Simulation,
+    file: &'a SceneFile,
+    opts: RunOptions,
+    packings: Vec<PackingStats>,
+    critical_dt: f64,
+    steps: u64,
+    initial_clusters: Clusters,
+    resumed_from_step: Option<u64>,
+    /// Wall-clock seconds of the parts of the run before this one.
+    earlier_wall_seconds: f64,
+    rec: Option<rerun::RecordingStream>,
+    recording_path: PathBuf,
+    vtk: Option<VtkSeries>,
+    /// The VTK frames of the parts of the run before this one.
+    earlier_vtk_frames: Vec<VtkFrame>,
+}
+
+impl<'a> Run<'a> {
+    /// The scene built and its recorders added; `resumed` is the checkpoint it continues from.
+    fn start(
+        file: &'a SceneFile,
+        opts: &RunOptions,
+        resumed: Option<&CheckpointFile>,
+    ) -> Result<Self, AppError> {
+        let Ready {
+            mut sim,
+            tool_frames,
+            packings,
+            critical_dt,
+            steps: scene_steps,
+        } = ready(file)?;
+        let scene_copy = opts.out.join("scene.ron");
+        write_atomic(&scene_copy, file.text.as_bytes())
+            .map_err(|e| io_error(&scene_copy, "write", e))?;
+        let scene = &file.scene;
+        let initial_clusters = Clusters::of(sim.particles().len(), sim.bonds());
+        let interval = scene.output.force_interval;
+        sim.world
+            .insert_resource(ForceHistory::new(interval, tool_frames));
+        sim.save_resource::<ForceHistory>();
+        sim.schedule
+            .add_systems(record_forces.in_set(Stage::Output));
+        if scene.heat.is_some() {
+            sim.world.insert_resource(TemperatureHistory::new(interval));
+            sim.save_resource::<TemperatureHistory>();
+            sim.schedule
+                .add_systems(record_temperatures.in_set(Stage::Output));
+        }
+        if scene.wear.is_some() {
+            sim.world.insert_resource(WearHistory::new(interval));
+            sim.save_resource::<WearHistory>();
+            sim.schedule.add_systems(record_wear.in_set(Stage::Output));
+        }
+        sim.rebuilt::<RerunLogger>();
+        let resumed_from_step = resumed.map(|c| c.step);
+        let recording_path = opts.out.join(match resumed_from_step {
+            None => "recording.rrd".to_owned(),
+            Some(step) => format!("recording_from_step_{step}.rrd"),
+        });
+        Ok(Self {
+            sim,
+            file,
+            opts: opts.clone(),
+            packings,
+            critical_dt,
+            steps: opts.steps.unwrap_or(scene_steps),
+            initial_clusters,
+            resumed_from_step,
+            earlier_wall_seconds: resumed.map_or(0.0, |c| c.wall_seconds),
+            rec: None,
+            recording_path,
+            vtk: None,
+            earlier_vtk_frames: resumed.map_or(Vec::new(), |c| c.vtk_frames.clone()),
+        })
     }
-    if let Some(temperatures) = sim.world.get_resource::<TemperatureHistory>() {
-        write_files(out, &temperatures.files())?;
+
+    /// The Rerun stream and the VTK series, from the state the run starts (or resumes) at.
+    fn attach_outputs(&mut self) -> Result<(), AppError> {
+        let output = &self.file.scene.output;
+        self.rec = open_stream(&self.opts.rerun, &self.recording_path)?;
+        if let Some(rec) = &self.rec {
+            attach_logger(
+                &mut self.sim,
+                rec.clone(),
+                output.rerun_interval,
+                output.color_by,
+            )?;
+            self.sim
+                .schedule
+                .add_systems(log_element_tools_to_rerun.in_set(Stage::Output));
+        }
+        if let Some(every) = self.opts.vtk_every {
+            let mut vtk = VtkSeries::open(
+                &self.opts.out,
+                every,
+                std::mem::take(&mut self.earlier_vtk_frames),
+            )?;
+            vtk.write_frame_if_due(&self.sim, &self.initial_clusters)?;
+            self.vtk = Some(vtk);
+        }
+        Ok(())
     }
-    if let Some(wear) = sim.world.get_resource::<WearHistory>() {
-        write_files(out, &wear.files())?;
+
+    /// Steps to the end or to `stop`, writing outputs as it goes, then the final outputs.
+    fn go(mut self, stop: &AtomicBool) -> Result<RunSummary, AppError> {
+        let out = self.opts.out.clone();
+        let first_step = self.sim.clock().step;
+        if first_step >= self.steps {
+            return Err(AppError(format!(
+                "{}: the run already has its {} steps; nothing to resume",
+                out.display(),
+                self.steps
+            )));
+        }
+        let mut progress = Progress::new(self.steps, self.opts.progress);
+        progress.starting_at(first_step);
+        let started = Instant::now();
+        let mut last_flush = Instant::now();
+        let mut last_checkpoint = (Instant::now(), first_step);
+        let export_interval = self
+            .file
+            .scene
+            .wear
+            .as_ref()
+            .and_then(|w| w.export_interval);
+        self.write_summary(RunStatus::Running, 0.0)?;
+        let mut status = RunStatus::Completed;
+        while self.sim.clock().step < self.steps {
+            if stop.load(Ordering::Relaxed) {
+                status = RunStatus::Interrupted;
+                break;
+            }
+            self.sim.step();
+            progress.update(&self.sim);
+            let step = self.sim.clock().step;
+            if let Some(problem) = self.non_finite_state(step) {
+                progress.finish();
+                self.write_series()?;
+                let seconds = started.elapsed().as_secs_f64();
+                self.write_summary(RunStatus::Unstable, seconds)?;
+                return Err(AppError(format!(
+                    "the run went unstable: at step {step} {problem}; \
+                     use a smaller time step (dt: Auto(safety: 0.3)) or check the stiffnesses; \
+                     the outputs up to here are in {}",
+                    out.display()
+                )));
+            }
+            if export_interval.is_some_and(|n| step.is_multiple_of(n)) {
+                let files = worn_tool_files(&self.sim, &format!("_{step:08}"), false);
+                write_files(&out, &files)?;
+            }
+            if let Some(vtk) = &mut self.vtk {
+                vtk.write_frame_if_due(&self.sim, &self.initial_clusters)?;
+            }
+            if last_flush.elapsed() > Duration::from_secs(10) {
+                self.write_series()?;
+                self.write_summary(RunStatus::Running, started.elapsed().as_secs_f64())?;
+                last_flush = Instant::now();
+            }
+            let due = self.opts.checkpoint_every.is_some_and(|every| {
+                every.is_due(last_checkpoint.0.elapsed(), step - last_checkpoint.1)
+            });
+            if due {
+                let seconds = started.elapsed().as_secs_f64();
+                self.write_series()?;
+                self.write_summary(RunStatus::Running, seconds)?;
+                self.write_checkpoint(seconds)?;
+                last_checkpoint = (Instant::now(), step);
+            }
+        }
+        progress.finish();
+        let seconds = started.elapsed().as_secs_f64();
+        self.write_series()?;
+        write_files(&out, &worn_tool_files(&self.sim, "", true))?;
+        self.write_end_state()?;
+        let checkpoint = out.join(CHECKPOINT_NAME);
+        if status == RunStatus::Interrupted {
+            self.write_checkpoint(seconds)?;
+        } else if checkpoint.exists() {
+            std::fs::remove_file(&checkpoint).map_err(|e| io_error(&checkpoint, "remove", e))?;
+        }
+        let summary = self.write_summary(status, seconds)?;
+        // The outputs are on disk before the stream is flushed, so an absent viewer loses nothing.
+        if let Some(rec) = self.rec.take() {
+            close_stream(&mut self.sim, rec, &self.opts.rerun);
+        }
+        Ok(summary)
     }
-    Ok(())
+
+    /// What is non-finite in the state after `step`, if anything: the tools' loads every step,
+    /// the particles every 100 steps.
+    fn non_finite_state(&self, step: u64) -> Option<String> {
+        let tools = self.sim.tools();
+        if let Some((tool, _, _)) = tools.iter().find(|(_, _, load)| {
+            !(load.force.is_finite() && load.moment.is_finite() && load.work.is_finite())
+        }) {
+            return Some(format!("the force on tool \"{}\" is not finite", tool.name));
+        }
+        if step.is_multiple_of(100) || step == self.steps {
+            if let Some(i) = self.sim.particles().first_non_finite() {
+                return Some(format!(
+                    "particle {i} has a non-finite position or velocity"
+                ));
+            }
+        }
+        None
+    }
+
+    fn write_checkpoint(&mut self, seconds: f64) -> Result<(), AppError> {
+        let state = self
+            .sim
+            .checkpoint()
+            .map_err(|e| AppError(format!("cannot write the checkpoint: {e}")))?;
+        CheckpointFile {
+            scene_path: self.file.path.clone(),
+            scene_text: self.file.text.clone(),
+            step: self.sim.clock().step,
+            steps: self.steps,
+            rerun: self.opts.rerun.clone(),
+            checkpoint_every: self.opts.checkpoint_every,
+            vtk_every: self.opts.vtk_every,
+            vtk_frames: self.vtk.as_ref().map_or(Vec::new(), |v| v.frames.clone()),
+            wall_seconds: self.earlier_wall_seconds + seconds,
+            state,
+        }
+        .write(&self.opts.out)
+    }
+
+    fn write_series(&self) -> Result<(), AppError> {
+        let out = &self.opts.out;
+        let history = self.sim.world.resource::<ForceHistory>();
+        for (name, contents) in history.files() {
+            let path = out.join(name);
+            write_atomic(&path, contents.as_bytes()).map_err(|e| io_error(&path, "write", e))?;
+        }
+        if let Some(temperatures) = self.sim.world.get_resource::<TemperatureHistory>() {
+            write_files(out, &temperatures.files())?;
+        }
+        if let Some(wear) = self.sim.world.get_resource::<WearHistory>() {
+            write_files(out, &wear.files())?;
+        }
+        Ok(())
+    }
+
+    fn end_state(&self) -> EndState {
+        // Particles are laid out specimen after specimen; each specimen's rock has its own
+        // porosity.
+        let specimen_ends: Vec<(usize, f64)> = self
+            .packings
+            .iter()
+            .scan(0, |end, p| {
+                *end += p.particles;
+                let porosity = if p.bulk_porosity.is_finite() {
+                    p.bulk_porosity
+                } else {
+                    p.porosity
+                };
+                Some((*end, porosity))
+            })
+            .collect();
+        let porosity_of = |i: usize| {
+            specimen_ends
+                .iter()
+                .find(|(end, _)| i < *end)
+                .map_or(0.0, |&(_, p)| p)
+        };
+        EndState::of(
+            self.file.scene.dimension,
+            self.sim.particles(),
+            self.sim.bonds(),
+            &self.initial_clusters,
+            porosity_of,
+        )
+    }
+
+    fn write_end_state(&self) -> Result<(), AppError> {
+        let end_state = self.end_state();
+        write_files(
+            &self.opts.out,
+            &[
+                (
+                    "fragments.csv".into(),
+                    end_state.fragments_csv().into_bytes(),
+                ),
+                (
+                    "particles_end.csv".into(),
+                    end_state.particles_csv(self.sim.particles()).into_bytes(),
+                ),
+            ],
+        )
+    }
+
+    /// The summary of the state now, written to `summary.json`; `seconds` of stepping in this
+    /// part of the run.
+    fn write_summary(&self, status: RunStatus, seconds: f64) -> Result<RunSummary, AppError> {
+        let summary = self.summary(status, seconds);
+        let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
+        let path = self.opts.out.join("summary.json");
+        write_atomic(&path, json.as_bytes()).map_err(|e| io_error(&path, "write", e))?;
+        Ok(summary)
+    }
+
+    fn summary(&self, status: RunStatus, seconds: f64) -> RunSummary {
+        let (sim, scene) = (&self.sim, &self.file.scene);
+        let clock = sim.clock();
+        let fragments = FragmentSummary::of(&self.end_state());
+        let history = sim.world.resource::<ForceHistory>();
+        let tools: Vec<ToolForceSummary> = history
+            .tools
+            .iter()
+            .zip(sim.tools())
+            .map(|(t, (_, _, load))| ToolForceSummary::of(t, load.work, scene.output.steady_from))
+            .collect();
+        let cutting_work_j: f64 = tools.iter().map(|t| t.work_j).sum();
+        let specific_energy_j_per_m3 = (fragments.detached_rock_volume_m3 > 0.0
+            && !tools.is_empty())
+        .then(|| cutting_work_j / fragments.detached_rock_volume_m3);
+        let steps_here = clock.step - self.resumed_from_step.unwrap_or(0);
+        RunSummary {
+            scene: scene.name.clone(),
+            scene_file: self.file.path.display().to_string(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            dimension: format!("{:?}", scene.dimension),
+            status,
+            completed: status == RunStatus::Completed,
+            particles: sim.particles().len(),
+            bonds_initial: sim.bonds().list.len(),
+            bonds_broken: sim.bonds().broken_count(),
+            dt_s: clock.dt,
+            critical_dt_s: self.critical_dt,
+            steps: clock.step,
+            steps_planned: self.steps,
+            simulated_time_s: clock.time,
+            wall_seconds: self.earlier_wall_seconds + seconds,
+            particle_steps_per_s: sim.particles().len() as f64 * steps_here as f64
+                / seconds.max(1e-9),
+            threads: rayon::current_num_threads(),
+            resumed_from_step: self.resumed_from_step,
+            state_digest: state_digest(sim.particles()),
+            neighbour_rebuilds: sim.neighbours().rebuilds,
+            packings: self.packings.clone(),
+            walls: history.walls.iter().map(WallForceSummary::of).collect(),
+            tools,
+            fragments,
+            cutting_work_j,
+            specific_energy_j_per_m3,
+            heat: HeatSummary::of(sim),
+            wear: WearSummary::of(sim),
+            recording: (self.opts.rerun == RerunMode::Save)
+                .then(|| self.recording_path.display().to_string()),
+            reference: scene.reference.clone(),
+        }
+    }
+}
+
+/// The summary of a run still preparing (packing, bonding): a run killed then leaves it.
+fn write_preparing_summary(file: &SceneFile, out: &Path) -> Result<(), AppError> {
+    let json = serde_json::json!({
+        "scene": file.scene.name,
+        "scene_file": file.path.display().to_string(),
+        "version": env!("CARGO_PKG_VERSION"),
+        "status": "preparing",
+        "completed": false,
+    });
+    let path = out.join("summary.json");
+    let text = serde_json::to_string_pretty(&json).expect("summary serialises");
+    write_atomic(&path, text.as_bytes()).map_err(|e| io_error(&path, "write", e))
 }
 
 fn write_files(out: &Path, files: &[(String, Vec<u8>)]) -> Result<(), AppError> {
@@ -318,6 +565,7 @@ fn write_files(out: &Path, files: &[(String, Vec<u8>)]) -> Result<(), AppError> 
 /// printed every 10 % otherwise.
 pub(crate) struct Progress {
     total: u64,
+    first: u64,
     enabled: bool,
     terminal: bool,
     started: Instant,
@@ -329,12 +577,19 @@ impl Progress {
     pub(crate) fn new(total: u64, enabled: bool) -> Self {
         Self {
             total,
+            first: 0,
             enabled,
             terminal: std::io::stderr().is_terminal(),
             started: Instant::now(),
             last: Instant::now(),
             last_decile: 0,
         }
+    }
+
+    /// A resumed run: its rate and ETA count from `step`.
+    pub(crate) fn starting_at(&mut self, step: u64) {
+        self.first = step;
+        self.last_decile = step * 10 / self.total.max(1);
     }
 
     pub(crate) fn update(&mut self, sim: &Simulation) {
@@ -354,7 +609,7 @@ impl Progress {
         self.last = Instant::now();
         self.last_decile = decile;
         let elapsed = self.started.elapsed().as_secs_f64();
-        let rate = step as f64 / elapsed.max(1e-9);
+        let rate = (step - self.first) as f64 / elapsed.max(1e-9);
         let eta = (self.total.saturating_sub(step)) as f64 / rate.max(1e-9);
         let frac = step as f64 / self.total.max(1) as f64;
         let filled = (frac * 30.0) as usize;

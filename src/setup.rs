@@ -22,9 +22,9 @@ use rockcut_systems::tools::{Tool, ToolFacets, ToolMotion};
 /// The axes a tool's force is reported along, and what its components are called. Components
 /// are (−F·x, F·y, F·z) for picks and meshes — cutting (resisting the motion), normal (pushing
 /// the tool off the rock), side — and (F·y, −F·x, F·z) for discs: normal, rolling, side.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ToolFrame {
-    pub labels: [&'static str; 3],
+    pub labels: [String; 3],
     /// x (cutting or rolling direction), y (away from the rock), z (side) at t = 0.
     pub axes: [DVec3; 3],
     /// Whether the axes turn with the tool's rotation (a pick on a cutterhead) or stay fixed (a
@@ -160,7 +160,7 @@ fn build_tool(
         MotionSpec::Translate { velocity } => (
             ToolMotion::translation(planar(velocity)),
             ToolFrame {
-                labels: ["cutting", "normal", "side"],
+                labels: ["cutting", "normal", "side"].map(String::from),
                 axes: canonical,
                 turns: false,
                 disc: false,
@@ -187,7 +187,7 @@ fn build_tool(
                     free_spin_inertia: None,
                 },
                 ToolFrame {
-                    labels: ["cutting", "normal", "side"],
+                    labels: ["cutting", "normal", "side"].map(String::from),
                     axes: canonical,
                     turns: true,
                     disc: false,
@@ -236,7 +236,7 @@ fn build_tool(
                     free_spin_inertia: free_inertia.map(|i| i.0),
                 },
                 ToolFrame {
-                    labels: ["normal", "rolling", "side"],
+                    labels: ["normal", "rolling", "side"].map(String::from),
                     axes: [x, y, x.cross(y)],
                     turns: false,
                     disc: true,

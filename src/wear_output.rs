@@ -19,14 +19,14 @@ use crate::plot::{LinePlot, Series, PLOT_ASPECT};
 
 /// One tool's wear history: rows of t (s), worn volume, volume taken off the surface (m³; 2D
 /// m² per m), deepest wear (m), elements removed (a tool of elements; 0 for a surface).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct ToolWearHistory {
     pub name: String,
     pub rows: Vec<[f64; 5]>,
 }
 
 /// Wear sampled every `interval` steps (Output stage).
-#[derive(Resource, Clone, Debug)]
+#[derive(Resource, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct WearHistory {
     pub interval: u64,
     pub tools: Vec<ToolWearHistory>,

@@ -15,6 +15,7 @@ fn run(scene: &str, rerun: RerunMode, out: &Path) -> RunSummary {
         steps: None,
         rerun,
         progress: false,
+        ..RunOptions::default()
     };
     run_scene(&file, &opts, &AtomicBool::new(false)).expect("run succeeds")
 }
@@ -139,6 +140,7 @@ fn a_stopped_run_still_writes_complete_outputs() {
         steps: None,
         rerun: RerunMode::Off,
         progress: false,
+        ..RunOptions::default()
     };
     // As if Ctrl-C came before the first step.
     let summary = run_scene(&file, &opts, &AtomicBool::new(true)).unwrap();
@@ -169,6 +171,7 @@ fn connecting_to_no_viewer_fails_fast_with_a_fix() {
         steps: None,
         rerun: RerunMode::Connect(url.clone()),
         progress: false,
+        ..RunOptions::default()
     };
     let err = run_scene(&file, &opts, &AtomicBool::new(false))
         .unwrap_err()

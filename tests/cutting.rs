@@ -84,6 +84,7 @@ fn a_2d_pick_cut_writes_forces_in_the_tool_frame_work_and_fragments() {
         steps: None,
         rerun: RerunMode::Off,
         progress: false,
+        ..RunOptions::default()
     };
     let summary = run_scene(&file, &opts, &AtomicBool::new(false)).unwrap();
     let frame = std::fs::read_to_string(out.path().join("forces_pick_tool_frame.csv")).unwrap();

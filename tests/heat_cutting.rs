@@ -19,6 +19,7 @@ fn options(out: &Path, steps: Option<u64>) -> RunOptions {
         steps,
         rerun: RerunMode::Off,
         progress: false,
+        ..RunOptions::default()
     }
 }
 

@@ -25,6 +25,7 @@ fn run(scene: &str) -> Run {
         steps: None,
         rerun: RerunMode::Off,
         progress: false,
+        ..RunOptions::default()
     };
     let summary = run_scene(&file, &options, &AtomicBool::new(false)).unwrap();
     assert!(summary.completed, "{scene} ran to its end");

@@ -77,6 +77,7 @@ fn run(scene: &str, steps: Option<u64>, out: &Path) -> RunSummary {
         steps,
         rerun: RerunMode::Save,
         progress: false,
+        ..RunOptions::default()
     };
     run_scene(&file, &opts, &AtomicBool::new(false)).expect("run succeeds")
 }

@@ -258,6 +258,7 @@ fn options(out: &Path) -> RunOptions {
         steps: None,
         rerun: RerunMode::Off,
         progress: false,
+        ..RunOptions::default()
     }
 }
 

@@ -13,6 +13,7 @@ fn run(file: &SceneFile, out: &Path) -> RunSummary {
         steps: None,
         rerun: RerunMode::Off,
         progress: false,
+        ..RunOptions::default()
     };
     run_scene(file, &options, &AtomicBool::new(false)).unwrap()
 }

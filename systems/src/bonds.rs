@@ -14,7 +14,7 @@ use crate::params::{Damping, Material, Materials, SimClock};
 use crate::particles::Particles;
 
 /// Stiffness and strength of one bond (SI; 2D per m of thickness).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BondLaw {
     pub kn: f64,
     pub kt: f64,
@@ -37,7 +37,7 @@ impl BondLaw {
 }
 
 /// One bonded pair.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Bond {
     pub i: u32,
     pub j: u32,
@@ -51,7 +51,7 @@ pub struct Bond {
 }
 
 /// Outcome of the bond law for one step.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BondOutcome {
     pub force: PairForce,
     pub shear: DVec3,
@@ -91,7 +91,7 @@ pub fn bond_law<D: Dim>(
 
 /// All bonds of an assembly, the laws they use, their last forces and contact records and, per
 /// particle, its bonds.
-#[derive(Component, Clone, Debug, Default)]
+#[derive(Component, Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Bonds {
     /// The distinct bond laws; a bond refers to one by index (a few laws serve many bonds, which
     /// keeps each bond small and the bond loop's memory traffic low).

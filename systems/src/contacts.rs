@@ -13,7 +13,7 @@ use crate::params::{ContactLaw, Damping, Materials, SimClock};
 use crate::particles::Particles;
 
 /// Result of the frictional contact law for one step.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactOutcome {
     pub force: PairForce,
     /// Tangential displacement to store for the next step (zero once the pair separates).
@@ -66,7 +66,7 @@ pub fn frictional_contact<D: Dim>(
 }
 
 /// One unbonded candidate pair of the Verlet list.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Contact {
     pub i: u32,
     pub j: u32,
@@ -75,7 +75,7 @@ pub struct Contact {
 }
 
 /// Friction work of a pair that left the candidate list before the heat model collected it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ReleasedWork {
     pub i: u32,
     pub j: u32,
@@ -85,7 +85,7 @@ pub struct ReleasedWork {
 
 /// The unbonded candidate pairs of an assembly, their last forces and their contact records.
 /// Bonded pairs (intact or broken) are never listed here: [`crate::bonds`] handles them.
-#[derive(Component, Clone, Debug, Default)]
+#[derive(Component, Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Contacts {
     /// Sorted by (i, j).
     pub list: Vec<Contact>,

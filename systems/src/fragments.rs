@@ -4,7 +4,7 @@
 use crate::bonds::Bonds;
 
 /// Cluster label of every particle (labels are 0..count; `block` is the largest cluster).
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Clusters {
     pub label: Vec<u32>,
     /// Particles in each cluster.

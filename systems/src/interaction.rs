@@ -13,7 +13,7 @@ use crate::dim::Dim;
 use crate::particles::Particles;
 
 /// Geometry and relative motion of particle j with respect to particle i.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct PairKinematics {
     /// Unit vector from the centre of i to the centre of j.
     pub normal: DVec3,
@@ -112,7 +112,7 @@ pub fn carry_shear<K: Ord + Copy>(old: &[K], old_shear: &[DVec3], new: &[K]) -> 
 /// What a force law computed for one contact in the last step, kept for the stages after the
 /// Forces stage (heat, wear): the normal and tangential force, the slip velocity, whether the
 /// contact slides, and the friction work done since the heat model last collected it.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactRecord {
     /// Normal force (N; 2D per m of thickness), positive in tension, negative in compression.
     pub normal_force: f64,
@@ -155,7 +155,7 @@ pub fn effective_mass(p: &Particles, i: usize, j: usize) -> f64 {
 
 /// Force and torques a pair interaction exerts; j receives −`on_i`. Both lever arms lie along the
 /// normal (r_i n and −r_j n), so the torques are r_i·(n × F_t) on i and r_j·(n × F_t) on j.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PairForce {
     /// Force on particle i (N).
     pub on_i: DVec3,
@@ -184,7 +184,7 @@ impl PairForce {
 
 /// For each particle, the pair interactions it takes part in (compressed sparse rows). An entry
 /// is `pair_index << 1 | side`, side 0 when the particle is i and 1 when it is j.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Incidence {
     offsets: Vec<u32>,
     entries: Vec<u32>,

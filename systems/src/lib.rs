@@ -8,6 +8,7 @@
 
 pub mod benchmark;
 pub mod bonds;
+pub mod checkpoint;
 pub mod contacts;
 pub mod dim;
 pub mod fragments;

@@ -146,7 +146,7 @@ pub fn candidate_pairs(
 }
 
 /// Verlet-list bookkeeping of an assembly.
-#[derive(Component, Clone, Debug)]
+#[derive(Component, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct NeighbourList {
     /// Verlet skin (m): pairs closer than r_i + r_j + skin are listed.
     pub skin: f64,

@@ -34,7 +34,7 @@ impl Axis {
 }
 
 /// The shape a specimen fills (m). In 2D the z coordinates are ignored.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Region {
     /// Axis-aligned box (a rectangle in 2D).
     Box { min: DVec3, max: DVec3 },
@@ -146,7 +146,7 @@ fn clamp_centre(v: f64, lo: f64, hi: f64) -> f64 {
 }
 
 /// How a specimen is filled.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum PackingKind {
     /// Random dense packing with radii uniform in [r_min, r_max].
     Random {
@@ -187,7 +187,7 @@ pub struct PackingStats {
     pub iterations: usize,
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Packing {
     pub positions: Vec<DVec3>,
     pub radii: Vec<f64>,

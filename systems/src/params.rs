@@ -50,7 +50,7 @@ impl Dimension {
 }
 
 /// Micro parameters of one rock material (paper section 4 and 6).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Material {
     /// Particle density ρ (kg/m³).
     pub density: f64,
@@ -67,7 +67,7 @@ pub struct Material {
 }
 
 /// Stiffness and friction of an unbonded frictional contact.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactLaw {
     /// Normal contact stiffness (N/m).
     pub kn: f64,
@@ -78,7 +78,7 @@ pub struct ContactLaw {
 }
 
 /// Contact laws of every pair of materials, indexed by particle material ids.
-#[derive(Resource, Clone, Debug)]
+#[derive(Resource, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Materials {
     pub list: Vec<Material>,
     pair_laws: Vec<ContactLaw>,
@@ -108,7 +108,7 @@ impl Materials {
 }
 
 /// How kinetic energy is dissipated.
-#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+#[derive(Resource, Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Damping {
     /// No damping: energy is conserved up to the integrator's error.
     None,
@@ -134,11 +134,13 @@ impl Damping {
 }
 
 /// Uniform body-force acceleration (m/s²).
-#[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
+#[derive(
+    Resource, Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize,
+)]
 pub struct Gravity(pub glam::DVec3);
 
 /// Simulated time: the step size, the time of the current state and the steps taken.
-#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+#[derive(Resource, Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SimClock {
     /// Time step Δt (s).
     pub dt: f64,

@@ -8,7 +8,7 @@ use crate::params::{Dimension, Material};
 
 /// Translational and rotational state of every particle (SI units). A particle's slot is its
 /// index in these arrays; slots never change during a run.
-#[derive(Component, Clone, Debug, Default)]
+#[derive(Component, Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Particles {
     /// Centre position x (m).
     pub position: Vec<DVec3>,

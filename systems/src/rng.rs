@@ -1,7 +1,7 @@
 //! A small, fixed pseudo-random generator (SplitMix64), so that a packing seed gives the same
 //! packing on every platform and with every dependency version.
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct SplitMix64(u64);
 
 impl SplitMix64 {

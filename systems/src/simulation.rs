@@ -4,6 +4,7 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 
 use crate::bonds::{bond_neighbours, Bonds};
+use crate::checkpoint::CheckpointRegistry;
 use crate::contacts::Contacts;
 use crate::neighbours::{candidate_pairs, NeighbourList};
 use crate::params::{Damping, Dimension, Gravity, Materials, SimClock};
@@ -69,6 +70,8 @@ pub struct Simulation {
     pub world: World,
     pub schedule: Schedule,
     assembly: Entity,
+    /// What checkpoints save; each physics declares its state as it registers it.
+    pub(crate) checkpoints: CheckpointRegistry,
 }
 
 impl Simulation {
@@ -94,6 +97,7 @@ impl Simulation {
             world,
             schedule: stage_schedule(),
             assembly,
+            checkpoints: CheckpointRegistry::default(),
         };
         sim.add_physics(Mechanics)
             .add_physics(WallPhysics(setup.walls))

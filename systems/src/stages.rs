@@ -5,8 +5,12 @@
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::SingleThreadedExecutor;
 
+use crate::bonds::Bonds;
+use crate::contacts::Contacts;
 use crate::dim::{Dim, Planar, Spatial};
-use crate::params::Dimension;
+use crate::neighbours::NeighbourList;
+use crate::params::{Damping, Dimension, Gravity, Materials, SimClock};
+use crate::particles::Particles;
 use crate::plugin::Physics;
 use crate::{bonds, contacts, integration, interaction, neighbours, Simulation};
 
@@ -71,6 +75,15 @@ pub struct Mechanics;
 
 impl Physics for Mechanics {
     fn build(self, sim: &mut Simulation) {
+        sim.save_component::<Particles>()
+            .save_component::<Bonds>()
+            .save_component::<Contacts>()
+            .save_component::<NeighbourList>()
+            .save_resource::<SimClock>()
+            .rebuilt::<Dimension>()
+            .rebuilt::<Materials>()
+            .rebuilt::<Damping>()
+            .rebuilt::<Gravity>();
         match *sim.world.resource::<Dimension>() {
             Dimension::D2 => add_mechanics::<Planar>(&mut sim.schedule),
             Dimension::D3 => add_mechanics::<Spatial>(&mut sim.schedule),

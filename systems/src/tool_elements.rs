@@ -36,7 +36,7 @@ use crate::{Simulation, Stage};
 
 /// The discrete elements of a tool, in its body frame, with the lattice that finds the
 /// elements near a point. A component on the tool's entity.
-#[derive(Component, Clone, Debug)]
+#[derive(Component, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ToolElements {
     /// Disc centres, body frame (m); in the lattice's order.
     pub centres: Vec<DVec3>,
@@ -104,7 +104,7 @@ impl ToolElements {
 }
 
 /// The elements' lattice cells (x fastest): each holds at most one element.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct ElementGrid {
     origin: DVec3,
     spacing: f64,
@@ -179,7 +179,7 @@ impl ElementGrid {
 /// history, ascending by (particle, element). Candidates are the pairs closer than
 /// r + d/2 + 1.5·skin, refreshed on the same rule as a surface tool's ([`ToolContacts`]): when
 /// the particles' Verlet list is rebuilt or a tool point has moved more than skin/2.
-#[derive(Component, Clone, Debug, Default)]
+#[derive(Component, Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct ElementContacts {
     pub pairs: Vec<(u32, u32)>,
     /// u_t of each pair (m).
@@ -257,6 +257,8 @@ impl Physics for ElementToolPhysics {
                 .entity_mut(order[k])
                 .insert((elements, ElementContacts::default()));
         }
+        sim.save_component::<ToolElements>()
+            .save_component::<ElementContacts>();
         sim.schedule.add_systems((
             refresh_element_candidates
                 .after(crate::neighbours::update_neighbours)

@@ -9,7 +9,7 @@ use crate::params::Dimension;
 /// A closed tool surface in body coordinates (m). In 3D `facets` are triangles with outward
 /// (counter-clockwise seen from outside) winding; in 2D they are the segments `[a, b, b]` of a
 /// counter-clockwise closed polyline in the x–y plane.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ToolSurface {
     pub dimension: Dimension,
     pub vertices: Vec<DVec3>,
@@ -17,7 +17,7 @@ pub struct ToolSurface {
 }
 
 /// Why a surface cannot be a rigid tool.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum SurfaceError {
     Empty,
     /// A facet refers to a vertex that does not exist.
@@ -355,7 +355,7 @@ impl ToolSurface {
 
 /// Where on a facet its closest point lies: a corner (0, 1, 2), an edge (from corner k to
 /// corner k + 1) or the face itself.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Feature {
     Corner(u8),
     Edge(u8),
@@ -415,7 +415,7 @@ pub fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> (DVec3, Fe
 }
 
 /// Which facets meet at each vertex, and (3D) which facet lies across each edge of a facet.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Topology {
     vertex_start: Vec<u32>,
     vertex_facets: Vec<u32>,
@@ -523,7 +523,7 @@ pub fn segment_crosses(dimension: Dimension, [a, b, c]: [DVec3; 3], p: DVec3, q:
 /// Angle-weighted pseudo-normals of a closed surface (Bærentzen and Aanæs 2005): with them the
 /// sign of (p − closest point)·n tells inside from outside correctly at edges and corners too,
 /// concave ones included.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PseudoNormals {
     /// Per facet: its own normal and the normals of its three edges.
     facets: Vec<[DVec3; 4]>,
@@ -645,7 +645,7 @@ impl PseudoNormals {
 }
 
 /// The closest surface point to a body-frame point, with the facet and feature it lies on.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SurfacePoint {
     pub point: DVec3,
     pub facet: usize,
@@ -655,7 +655,7 @@ pub struct SurfacePoint {
 
 /// Facets sorted into cubic cells of the body frame: a facet is listed in every cell its
 /// bounding box touches.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct FacetGrid {
     origin: DVec3,
     cell: f64,

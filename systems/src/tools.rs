@@ -26,7 +26,7 @@ use crate::{Simulation, Stage};
 /// its axle at ω = v/R while the axle moves at v. With `free_spin_inertia` I (kg·m²) the spin is
 /// not prescribed but driven by the contact torque about the axis, I dω/dt = M·axis, starting
 /// from `omega` (a freely rolling disc).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ToolMotion {
     pub velocity: DVec3,
     /// The rotation centre at t = 0 (m).
@@ -52,7 +52,7 @@ impl ToolMotion {
 /// The facets of a tool's surface in its body frame, with the grid that finds the facets near a
 /// point and the pseudo-normals that tell inside from outside. A component of its own, so that
 /// reshaping can change the surface without touching the tool's motion.
-#[derive(Component, Clone, Debug)]
+#[derive(Component, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ToolFacets {
     pub surface: ToolSurface,
     pub grid: FacetGrid,
@@ -95,7 +95,7 @@ impl ToolFacets {
 
 /// A rigid tool body: its contact law, its prescribed motion and its pose, which places its
 /// [`ToolFacets`] in the world.
-#[derive(Component, Clone, Debug)]
+#[derive(Component, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Tool {
     pub name: String,
     pub law: ContactLaw,
@@ -186,7 +186,9 @@ pub struct ToolOrder(pub Vec<Entity>);
 
 /// Force and moment the particles exert on a tool in the last step (N; N·m about the tool's
 /// body origin), the touching particles, and the work the tool has done on the rock (J).
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+#[derive(
+    Component, Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize,
+)]
 pub struct ToolLoad {
     pub force: DVec3,
     pub moment: DVec3,
@@ -203,7 +205,7 @@ pub struct ToolLoad {
 /// Verlet list is rebuilt or any tool point has moved more than skin/2 since the last refresh.
 /// Between refreshes a particle moves at most a skin and the tool at most skin/2, so no contact
 /// is missed.
-#[derive(Component, Clone, Debug, Default)]
+#[derive(Component, Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct ToolContacts {
     pub candidates: Vec<u32>,
     /// u_t of each candidate (m).
@@ -215,7 +217,7 @@ pub struct ToolContacts {
 
 /// One particle touching a tool in the last step: where, and what the contact law computed
 /// (the particle is i, the tool j; the friction work is that of the step).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ToolContactRecord {
     pub particle: u32,
     pub touch: ToolTouch,
@@ -223,7 +225,7 @@ pub struct ToolContactRecord {
 }
 
 /// Where a particle touches a tool.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ToolTouch {
     /// Unit normal from the tool surface towards the particle centre (world frame).
     pub normal: DVec3,
@@ -292,6 +294,11 @@ impl Physics for ToolPhysics {
             })
             .collect();
         sim.world.insert_resource(ToolOrder(order));
+        sim.save_component::<Tool>()
+            .save_component::<ToolFacets>()
+            .save_component::<ToolLoad>()
+            .save_component::<ToolContacts>()
+            .rebuilt::<ToolOrder>();
         sim.schedule.add_systems((
             move_tools.in_set(Stage::Kinematics),
             refresh_tool_candidates

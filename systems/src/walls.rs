@@ -15,7 +15,7 @@ use crate::plugin::Physics;
 use crate::{Simulation, Stage};
 
 /// An infinite rigid plane (a line in 2D) moving at constant velocity.
-#[derive(Component, Clone, Debug, PartialEq)]
+#[derive(Component, Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Wall {
     pub name: String,
     /// A point on the plane at t = 0 (m).
@@ -51,7 +51,9 @@ impl Wall {
 
 /// Force and moment the particles exert on a wall in the last step (N, N·m; the moment is
 /// about the wall's current point), and how many particles touch it.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+#[derive(
+    Component, Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize,
+)]
 pub struct WallLoad {
     pub force: DVec3,
     pub moment: DVec3,
@@ -68,7 +70,7 @@ pub struct WallOrder(pub Vec<Entity>);
 /// skin/2 since the last build. Between two builds a particle moves at most a skin (it stays
 /// within skin/2 of its Verlet reference on either side) and the wall at most skin/2, so no
 /// contact is missed.
-#[derive(Component, Clone, Debug, Default)]
+#[derive(Component, Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct WallContacts {
     /// Candidate particle slots, ascending.
     pub candidates: Vec<u32>,
@@ -120,6 +122,10 @@ impl Physics for WallPhysics {
             })
             .collect();
         sim.world.insert_resource(WallOrder(order));
+        sim.save_component::<Wall>()
+            .save_component::<WallLoad>()
+            .save_component::<WallContacts>()
+            .rebuilt::<WallOrder>();
         sim.schedule.add_systems((
             move_walls.in_set(Stage::Kinematics),
             refresh_wall_candidates

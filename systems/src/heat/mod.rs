@@ -44,7 +44,7 @@ pub const EXPOSURE_INTERVAL: u64 = 100;
 pub const SUBSTEP_FRACTION: f64 = 0.02;
 
 /// Thermal properties of a solid (SI).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ThermalSolid {
     /// kg/m³
     pub density: f64,
@@ -68,7 +68,7 @@ impl ThermalSolid {
 }
 
 /// How the friction heat of a tool contact is split between tool and rock.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Partition {
     /// The tool takes e_tool/(e_tool + e_rock) with e = √(kρc) (Blok's partition for two bodies
     /// in sliding contact, in Charron's form): WC–Co against sandstone gives the tool ≈ 0.87.
@@ -78,7 +78,7 @@ pub enum Partition {
 }
 
 /// When the thermal step runs.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum ThermalInterval {
     /// N from stability (N·Δt ≤ `safety`·min C/ΣH) and accuracy (N·Δt ≤ `accuracy`·r_min/v,
     /// a fraction of the time a particle takes to pass a tool contact), at most
@@ -89,7 +89,7 @@ pub enum ThermalInterval {
 }
 
 /// The thermal model's parameters (SI, temperatures in °C).
-#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+#[derive(Resource, Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HeatParameters {
     pub initial_c: f64,
     pub ambient_c: f64,
@@ -107,14 +107,14 @@ pub struct HeatParameters {
 
 /// The rock materials' conductivity (W/(m·K), the solid's times the material's calibrated
 /// conductivity factor) and effusivity, by material id.
-#[derive(Resource, Clone, Debug)]
+#[derive(Resource, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct RockThermal {
     pub conductivity: Vec<f64>,
     pub effusivity: Vec<f64>,
 }
 
 /// Thermal state of the rock particles, by particle slot. A component on the assembly entity.
-#[derive(Component, Clone, Debug)]
+#[derive(Component, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Thermal {
     /// °C
     pub temperature: Vec<f64>,
@@ -127,7 +127,9 @@ pub struct Thermal {
 }
 
 /// Energy bookkeeping (J; 2D per m of thickness) and the thermal clock.
-#[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
+#[derive(
+    Resource, Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize,
+)]
 pub struct HeatLedger {
     /// Friction heat generated (χ times the friction work), everywhere.
     pub generated_j: f64,
@@ -209,6 +211,11 @@ impl Physics for HeatPlugin {
             interval,
             ..HeatLedger::default()
         });
+        sim.save_component::<Thermal>()
+            .save_component::<ToolThermal>()
+            .save_resource::<HeatLedger>()
+            .rebuilt::<HeatParameters>()
+            .rebuilt::<RockThermal>();
         sim.schedule.add_systems(
             (tool_contact_heat, wall_contact_heat, thermal_step)
                 .chain()

@@ -17,7 +17,7 @@ pub const MAX_NODES: usize = 2_000_000;
 
 /// A second material for the part of the tool within `length` of its body origin (a pick's
 /// carbide tip in a steel body).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TipMaterial {
     pub solid: ThermalSolid,
     /// m
@@ -25,7 +25,7 @@ pub struct TipMaterial {
 }
 
 /// Thermal nodes of one tool, in its body frame. A component on the tool's entity.
-#[derive(Component, Clone, Debug)]
+#[derive(Component, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ToolThermal {
     /// Lattice spacing h (m).
     pub spacing: f64,

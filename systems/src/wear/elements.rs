@@ -24,7 +24,7 @@ use crate::tools::ToolContacts;
 
 /// The wear state of a tool made of elements, a component on its entity. Areas are m² per m
 /// of thickness.
-#[derive(Component, Clone, Debug)]
+#[derive(Component, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ElementWear {
     pub materials: ToolWearMaterials,
     /// Worn area gathered by each remaining element, in the elements' order.

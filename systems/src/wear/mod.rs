@@ -38,7 +38,7 @@ pub const ROOM_C: f64 = 20.0;
 
 /// Hardness against temperature: (°C, Pa) points in ascending temperature, interpolated
 /// linearly and held at the end values beyond them.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HardnessCurve {
     points: Vec<(f64, f64)>,
 }
@@ -82,7 +82,7 @@ impl HardnessCurve {
 }
 
 /// A tool material's wear data.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WearMaterial {
     /// Archard's dimensionless wear constant k of eq (5).
     pub coefficient: f64,
@@ -98,7 +98,7 @@ impl WearMaterial {
 
 /// A tool's wear materials: its body's and, within `length` of the body origin, its tip's (the
 /// same split the thermal body uses).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ToolWearMaterials {
     pub body: WearMaterial,
     pub tip: Option<(WearMaterial, f64)>,
@@ -115,7 +115,7 @@ impl ToolWearMaterials {
 }
 
 /// The wear model's parameters.
-#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+#[derive(Resource, Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WearParameters {
     /// S: multiplies every worn volume so that one simulated cut shows the wear of many.
     pub acceleration: f64,
@@ -124,7 +124,7 @@ pub struct WearParameters {
 
 /// The wear state of one tool, a component on its entity. Volumes are m³ (2D m² per m of
 /// thickness).
-#[derive(Component, Clone, Debug)]
+#[derive(Component, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ToolWear {
     pub materials: ToolWearMaterials,
     /// Worn volume not yet taken off the surface, per vertex of the current surface.
@@ -151,7 +151,7 @@ pub struct ToolWear {
 }
 
 /// What the reshaping did, counted over the run.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct ReshapeCounts {
     pub reshapes: u64,
     pub limited_moves: u64,
@@ -263,6 +263,9 @@ impl Physics for WearPlugin {
             entity.insert((refined, wear));
         }
         sim.world.insert_resource(self.parameters);
+        sim.save_component::<ToolWear>()
+            .save_component::<ElementWear>()
+            .rebuilt::<WearParameters>();
         sim.schedule.add_systems((
             accumulate_wear.in_set(Stage::Wear),
             reshape_tools.in_set(Stage::Reshape),

@@ -35,7 +35,7 @@ use crate::tool_geometry::{path_crosses, segment_crosses, FacetGrid, ToolSurface
 use crate::tools::ToolFacets;
 
 /// When and how far the surface recedes.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ReshapeRule {
     /// Reshape every this many steps…
     pub interval: u64,
@@ -54,7 +54,7 @@ pub struct ReshapeRule {
 const SLOPE_SWEEPS: usize = 50;
 
 /// What one reshape did.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Recession {
     /// Moves shortened by the cap or to keep a facet from flipping.
     pub limited_moves: u64,
