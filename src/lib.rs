@@ -20,6 +20,7 @@ pub mod report;
 pub mod rerun_log;
 pub mod run;
 pub mod scene;
+pub mod scene_checks;
 pub mod scene_edit;
 pub mod setup;
 pub mod study;

@@ -351,10 +351,28 @@ fn check(path: &std::path::Path) -> Result<(), AppError> {
         );
     }
     println!("  bonds          {}", setup.bonds.list.len());
+    let bytes =
+        rockcut::scene_checks::bytes_per_particle(s.dimension) * setup.particles.len() as f64;
+    println!(
+        "  memory         about {:.0} MB while stepping (limit {} particles: ROCKCUT_MAX_PARTICLES)",
+        bytes / 1e6,
+        rockcut::scene_checks::max_particles()
+    );
     for w in &s.walls {
         println!(
             "  wall           {} at {} normal {} moving {} m/s",
             w.name, w.point, w.normal, w.velocity
+        );
+    }
+    for t in &prepared.tool_placements {
+        let (lo, hi) = t.bounds;
+        println!(
+            "  tool           {} at {:.4?} m, box {:.4?}–{:.4?} m, {:.3e} m from the rock",
+            t.name,
+            t.position.to_array(),
+            lo.to_array(),
+            hi.to_array(),
+            t.gap
         );
     }
     println!(

@@ -291,7 +291,7 @@ impl<'a> Run<'a> {
     fn go(mut self, stop: &AtomicBool) -> Result<RunSummary, AppError> {
         let out = self.opts.out.clone();
         let first_step = self.sim.clock().step;
-        if first_step >= self.steps {
+        if self.resumed_from_step.is_some() && first_step >= self.steps {
             return Err(AppError(format!(
                 "{}: the run already has its {} steps; nothing to resume",
                 out.display(),

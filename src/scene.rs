@@ -23,7 +23,9 @@ impl TryFrom<f64> for Positive {
         if v.is_finite() && v > 0.0 {
             Ok(Self(v))
         } else {
-            Err(format!("{v} must be a finite number greater than 0"))
+            Err(format!(
+                "{v} must be a finite number greater than 0; give it in SI units (m, Pa, N/m, kg/m³)"
+            ))
         }
     }
 }
@@ -39,7 +41,9 @@ impl TryFrom<f64> for NonNegative {
         if v.is_finite() && v >= 0.0 {
             Ok(Self(v))
         } else {
-            Err(format!("{v} must be a finite number of at least 0"))
+            Err(format!(
+                "{v} must be a finite number of at least 0; give it in SI units"
+            ))
         }
     }
 }
@@ -55,7 +59,9 @@ impl TryFrom<f64> for Fraction {
         if (0.0..1.0).contains(&v) {
             Ok(Self(v))
         } else {
-            Err(format!("{v} must lie in [0, 1)"))
+            Err(format!(
+                "{v} must lie in [0, 1): it is a fraction (0.3 is 30 %), not a percentage"
+            ))
         }
     }
 }
@@ -71,7 +77,9 @@ impl TryFrom<f64> for UnitFraction {
         if (0.0..=1.0).contains(&v) {
             Ok(Self(v))
         } else {
-            Err(format!("{v} must lie in [0, 1]"))
+            Err(format!(
+                "{v} must lie in [0, 1]: it is a fraction (0.3 is 30 %), not a percentage"
+            ))
         }
     }
 }
@@ -569,6 +577,7 @@ impl SceneFile {
         };
         file.include_material_files()?;
         file.check_references()?;
+        crate::scene_checks::check_values(&file)?;
         crate::heat_section::check(&file)?;
         crate::wear_section::check(&file)?;
         crate::element_tools::check(&file)?;
@@ -791,12 +800,58 @@ pub fn read_text(path: &Path, what: &str) -> Result<String, SceneError> {
 pub fn parse_ron<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T, SceneError> {
     let options =
         ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
-    options.from_str(text).map_err(|e| SceneError {
-        file: path.to_owned(),
-        line: e.span.start.line,
-        column: e.span.start.col,
-        message: with_hint(&e.code.to_string()),
-    })
+    let spanned = |e: ron::error::SpannedError, field: String| {
+        let (line, column) = where_to_fix(text, &e);
+        SceneError {
+            file: path.to_owned(),
+            line,
+            column,
+            message: format!("{field}{}", with_hint(&e.code)),
+        }
+    };
+    let mut de = ron::Deserializer::from_str_with_options(text, &options)
+        .map_err(|e| spanned(e, String::new()))?;
+    let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let field = match e.path().to_string() {
+            p if p == "." || p.is_empty() => String::new(),
+            p => format!("{p}: "),
+        };
+        let inner = e.into_inner();
+        spanned(de.span_error(inner), field)
+    })?;
+    de.end()
+        .map_err(|e| spanned(de.span_error(e), String::new()))?;
+    Ok(value)
+}
+
+/// Where to point for a syntax error: ron notices a missing comma only at the next value,
+/// often on the next line, so that one is placed just after the value before it.
+fn where_to_fix(text: &str, e: &ron::error::SpannedError) -> (usize, usize) {
+    let (line, col) = (e.span.start.line, e.span.start.col);
+    if !matches!(e.code, ron::Error::ExpectedComma) {
+        return (line, col);
+    }
+    let lines: Vec<&str> = text.lines().collect();
+    let before_error = |l: usize| -> &str {
+        let full = lines.get(l - 1).copied().unwrap_or("");
+        let code = full.split("//").next().unwrap_or("");
+        if l == line {
+            let end = code
+                .char_indices()
+                .nth(col.saturating_sub(1))
+                .map_or(code.len(), |(i, _)| i);
+            &code[..end]
+        } else {
+            code
+        }
+    };
+    (1..=line)
+        .rev()
+        .find_map(|l| {
+            let code = before_error(l).trim_end();
+            (!code.is_empty()).then(|| (l, code.chars().count() + 1))
+        })
+        .unwrap_or((line, col))
 }
 
 /// An error at the `occurrence`-th (0-based) appearance of field `key` in `text`.
@@ -817,7 +872,31 @@ pub fn error_at(
 }
 
 /// Adds a fix to ron's messages where one is obvious.
-fn with_hint(message: &str) -> String {
+fn with_hint(code: &ron::Error) -> String {
+    let message = code.to_string();
+    let syntax = match code {
+        ron::Error::ExpectedComma => Some(
+            "a comma is missing after this value: fields and list items are separated by commas",
+        ),
+        ron::Error::ExpectedIdentifier => Some(
+            "a field name was expected here: a parenthesis or bracket may be missing or extra \
+             just before it",
+        ),
+        ron::Error::ExpectedStructLikeEnd | ron::Error::ExpectedArrayEnd => {
+            Some("a closing parenthesis or bracket is missing, or a comma between two values")
+        }
+        ron::Error::Eof => {
+            Some("the file ends inside a value: a closing parenthesis or bracket is missing")
+        }
+        ron::Error::TrailingCharacters => {
+            Some("text follows the end of the scene: a closing parenthesis closes it too early")
+        }
+        _ => None,
+    };
+    if let Some(fix) = syntax {
+        return format!("{message}: {fix}");
+    }
+    let message = message.as_str();
     if message.contains("Unexpected missing field") || message.contains("missing field") {
         format!("{message}; add the field (scenes/README.md lists every field with its unit)")
     } else if message.contains("Unexpected field") || message.contains("unknown field") {

@@ -262,6 +262,8 @@ fn build_tool(
 /// A scene turned into a simulation setup, with what the user should know about it.
 pub struct Prepared {
     pub setup: AssemblySetup,
+    /// Where each tool stands at the start and its gap to the rock.
+    pub tool_placements: Vec<crate::scene_checks::ToolPlacement>,
     /// The frame each tool's force components are reported in, in tool order.
     pub tool_frames: Vec<ToolFrame>,
     pub packings: Vec<PackingStats>,
@@ -380,10 +382,12 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
     };
     let steps = match scene.time.end {
         EndSpec::Steps(n) => n,
-        EndSpec::Seconds(t) => (t.0 / setup.dt).ceil() as u64,
+        EndSpec::Seconds(t) => crate::scene_checks::steps_for(file, t.0, setup.dt)?,
     };
+    let tool_placements = crate::scene_checks::check_placement(file, &setup)?;
     Ok(Prepared {
         setup,
+        tool_placements,
         tool_frames,
         packings,
         critical_dt,

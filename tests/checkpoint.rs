@@ -65,7 +65,7 @@ fn a_restored_2d_cut_with_an_element_tool_steps_as_the_original() {
 fn a_restored_3d_cut_with_heat_steps_as_the_original() {
     restored_steps_alike(
         "scenes/pick_cut_3d.ron",
-        &["tools.pick.position=(-0.0002, 0.024, 0.015)"],
+        &["tools.pick.position=(-0.0008, 0.024, 0.015)"],
         1_500,
         2_500,
     );
@@ -194,7 +194,7 @@ fn a_killed_2d_cut_resumes_to_the_uninterrupted_result() {
 fn a_killed_3d_cut_resumes_to_the_uninterrupted_result() {
     killed_and_resumed_run_ends_alike(
         "scenes/pick_cut_3d.ron",
-        &["tools.pick.position=(-0.0002, 0.024, 0.015)"],
+        &["tools.pick.position=(-0.0008, 0.024, 0.015)"],
         3_000,
     );
 }

@@ -63,7 +63,10 @@ fn a_2d_cut_exports_particles_bonds_and_the_worn_hot_tool() {
     assert_eq!(f64s(array(point, "velocity")).len(), 3 * n);
     let damage = f64s(array(point, "damage"));
     assert!(damage.iter().all(|d| (0.0..=1.0).contains(d)));
-    assert!(damage.iter().any(|&d| d > 0.0), "the cut has damaged the rock");
+    assert!(
+        damage.iter().any(|&d| d > 0.0),
+        "the cut has damaged the rock"
+    );
     let temperature = f64s(array(point, "temperature"));
     assert!(temperature.iter().all(|t| t.is_finite()));
     for name in ["fragment", "detached", "material", "angular_velocity"] {
@@ -87,7 +90,10 @@ fn a_2d_cut_exports_particles_bonds_and_the_worn_hot_tool() {
     let Piece::Inline(tool) = &pieces[0] else {
         panic!("inline piece")
     };
-    assert!(tool.lines.is_some() && tool.polys.is_none(), "a 2D tool is a polyline");
+    assert!(
+        tool.lines.is_some() && tool.polys.is_none(),
+        "a 2D tool is a polyline"
+    );
     let depth = f64s(array(&tool.data.point, "wear_depth"));
     assert_eq!(depth.len(), tool.num_points());
     let tool_t = f64s(array(&tool.data.point, "temperature"));

@@ -352,20 +352,28 @@ fn random_dense(
     }
     let (lo, hi) = region.bounds();
     const START_SCALE: f64 = 0.6;
+    // A particle that finds no place in the region (one larger than the region) starts at the
+    // region's centre, so that the placement always ends.
+    const PLACEMENT_TRIES: usize = 10_000;
+    let centre = 0.5 * (lo + hi);
     let mut positions: Vec<DVec3> = radii
         .iter()
-        .map(|&r| loop {
-            let mut x = DVec3::new(
-                rng.uniform(lo.x, hi.x),
-                rng.uniform(lo.y, hi.y),
-                rng.uniform(lo.z, hi.z),
-            );
-            if dim == Dimension::D2 {
-                x.z = 0.0;
-            }
-            if region.contains(x, START_SCALE * r, dim) {
-                break x;
-            }
+        .map(|&r| {
+            (0..PLACEMENT_TRIES)
+                .map(|_| {
+                    let x = DVec3::new(
+                        rng.uniform(lo.x, hi.x),
+                        rng.uniform(lo.y, hi.y),
+                        rng.uniform(lo.z, hi.z),
+                    );
+                    if dim == Dimension::D2 {
+                        x.with_z(0.0)
+                    } else {
+                        x
+                    }
+                })
+                .find(|&x| region.contains(x, START_SCALE * r, dim))
+                .unwrap_or(centre)
         })
         .collect();
 

@@ -11,7 +11,7 @@ use crate::params::{Damping, Dimension, Gravity, Materials, SimClock};
 use crate::particles::Particles;
 use crate::plugin::Physics;
 use crate::stages::{stage_schedule, Mechanics};
-use crate::timestep::critical_time_step;
+use crate::timestep::{critical_time_step, free_spin_time_step};
 use crate::tools::{Tool, ToolFacets, ToolLoad, ToolOrder, ToolPhysics};
 use crate::walls::{Wall, WallLoad, WallOrder, WallPhysics};
 
@@ -33,7 +33,8 @@ pub struct AssemblySetup {
 }
 
 impl AssemblySetup {
-    /// The critical time step of this setup (s), see [`critical_time_step`].
+    /// The critical time step of this setup (s): the particles' (see [`critical_time_step`])
+    /// and that of every freely spinning tool (see [`free_spin_time_step`]).
     pub fn critical_time_step(&self) -> f64 {
         let wall_laws: Vec<_> = self
             .walls
@@ -41,7 +42,12 @@ impl AssemblySetup {
             .map(|w| w.law)
             .chain(self.tools.iter().map(|(t, _)| t.law))
             .collect();
-        critical_time_step(self.dimension, &self.particles, &self.materials, &wall_laws)
+        let particles =
+            critical_time_step(self.dimension, &self.particles, &self.materials, &wall_laws);
+        self.tools
+            .iter()
+            .filter_map(|(tool, facets)| free_spin_time_step(self.dimension, tool, facets))
+            .fold(particles, f64::min)
     }
 }
 

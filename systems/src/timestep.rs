@@ -2,6 +2,7 @@
 
 use crate::params::{ContactLaw, Dimension, Materials};
 use crate::particles::Particles;
+use crate::tools::{Tool, ToolFacets};
 
 /// A bound on the stable time step of the central-difference scheme.
 ///
@@ -31,4 +32,15 @@ pub fn critical_time_step(
             (2.0 * m / (z * k)).sqrt()
         })
         .fold(f64::INFINITY, f64::min)
+}
+
+/// The stable step of a tool whose spin the contact torque drives (a freely rolling disc), or
+/// `None` for a prescribed motion. Each of the Z contacts it may carry at once (as for a
+/// particle, Z = 6 in 2D, 12 in 3D) is a tangential spring kt at the rim radius R, so the spin
+/// oscillates at ω² = Z·kt·R²/I about the axle and Δt_crit = 2/ω.
+pub fn free_spin_time_step(dim: Dimension, tool: &Tool, facets: &ToolFacets) -> Option<f64> {
+    let inertia = tool.motion.free_spin_inertia?;
+    let rim = facets.surface.reach();
+    let kt = tool.law.kt.max(tool.law.kn);
+    Some(2.0 * (inertia / (dim.max_coordination() * kt * rim * rim)).sqrt())
 }

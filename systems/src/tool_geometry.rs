@@ -34,6 +34,10 @@ pub enum SurfaceError {
     },
     /// The facets wind inwards: the enclosed volume (area) is negative.
     Inverted,
+    /// Two segments of a polyline cross each other.
+    SelfCrossing {
+        segments: (usize, usize),
+    },
 }
 
 impl std::fmt::Display for SurfaceError {
@@ -49,6 +53,10 @@ impl std::fmt::Display for SurfaceError {
             SurfaceError::Inverted => write!(
                 f,
                 "the surface is inside out (its facets wind inwards); reverse the vertex order of every facet"
+            ),
+            SurfaceError::SelfCrossing { segments: (a, b) } => write!(
+                f,
+                "the outline crosses itself (segment {a} crosses segment {b}); list the points in order around the tool's section"
             ),
         }
     }
@@ -80,6 +88,9 @@ impl ToolSurface {
         };
         if n < 3 {
             return Err(SurfaceError::Empty);
+        }
+        if let Some(segments) = first_crossing(&s.vertices) {
+            return Err(SurfaceError::SelfCrossing { segments });
         }
         if s.enclosed() < 0.0 {
             s.vertices.reverse();
@@ -351,6 +362,26 @@ impl ToolSurface {
     pub fn reach(&self) -> f64 {
         self.vertices.iter().map(|v| v.length()).fold(0.0, f64::max)
     }
+}
+
+/// The first pair of non-adjacent segments of the closed polyline `p` (x–y) that cross.
+fn first_crossing(p: &[DVec3]) -> Option<(usize, usize)> {
+    let n = p.len();
+    let cross =
+        |o: DVec3, a: DVec3, b: DVec3| (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
+    let segment = |k: usize| (p[k], p[(k + 1) % n]);
+    (0..n).find_map(|i| {
+        let (a, b) = segment(i);
+        (i + 2..n)
+            .filter(|&j| (j + 1) % n != i)
+            .find(|&j| {
+                let (c, d) = segment(j);
+                let (d1, d2) = (cross(a, b, c), cross(a, b, d));
+                let (d3, d4) = (cross(c, d, a), cross(c, d, b));
+                d1 * d2 < 0.0 && d3 * d4 < 0.0
+            })
+            .map(|j| (i, j))
+    })
 }
 
 /// Where on a facet its closest point lies: a corner (0, 1, 2), an edge (from corner k to

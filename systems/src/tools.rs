@@ -353,6 +353,23 @@ pub fn move_tools(clock: Res<SimClock>, mut tools: Query<&mut Tool>) {
     }
 }
 
+/// Signed distance (m) from the world point `x` to the tool's surface, negative inside it.
+pub fn signed_distance(tool: &Tool, facets: &ToolFacets, x: DVec3) -> f64 {
+    let q = tool.rotation.inverse() * (x - tool.position);
+    let reach = q.length() + 2.0 * facets.surface.reach();
+    let Some(hit) = facets.grid.closest(&facets.surface, q, reach) else {
+        return f64::INFINITY;
+    };
+    let facet_normal = facets
+        .pseudo_normals
+        .at(&facets.surface, hit.facet, hit.feature);
+    if (q - hit.point).dot(facet_normal) < 0.0 {
+        -hit.distance
+    } else {
+        hit.distance
+    }
+}
+
 /// Where a particle of radius `r` at `x` touches `tool`, if it does. Only facets within 2r of the centre are considered: a particle whose centre is deeper than
 /// 2r inside a tool (an overlap of over twice its radius, a tool far too soft for its speed) is
 /// not seen.
