@@ -205,6 +205,16 @@ impl Relationships {
             })
     }
 
+    /// The shipped table of `dim`, built into the binary so that `calibrate` works wherever it
+    /// runs.
+    pub fn shipped(dim: Dimension) -> Self {
+        let text = match dim {
+            Dimension::D2 => include_str!("../assets/relationships_2d.json"),
+            Dimension::D3 => include_str!("../assets/relationships_3d.json"),
+        };
+        serde_json::from_str(text).expect("the shipped relationships tables parse")
+    }
+
     pub fn load(path: &Path) -> Result<Self, AppError> {
         let text = std::fs::read_to_string(path).map_err(|e| {
             AppError(format!(
@@ -212,7 +222,11 @@ impl Relationships {
                 path.display()
             ))
         })?;
-        let table: Self = serde_json::from_str(&text).map_err(|e| {
+        Self::parse(path, &text)
+    }
+
+    fn parse(path: &Path, text: &str) -> Result<Self, AppError> {
+        let table: Self = serde_json::from_str(text).map_err(|e| {
             AppError(format!(
                 "{}: not a relationships table: {e}",
                 path.display()

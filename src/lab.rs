@@ -488,7 +488,10 @@ pub fn run_lab(
     let mut failed = false;
     let mut broken_at_last_check = 0;
     let mut completed = true;
-    let mut progress = Progress::new(max_steps, opts.progress);
+    let expected_steps = expected_failure_strain(test, material).map_or(max_steps, |strain| {
+        ((1.3 * strain / (strain_rate * dt)).ceil() as u64).clamp(1, max_steps)
+    });
+    let mut progress = Progress::new(expected_steps, opts.progress).up_to(max_steps);
     let started = Instant::now();
     for step in 1..=max_steps {
         if stop.load(Ordering::Relaxed) {
@@ -871,4 +874,16 @@ impl LabResult {
         }
         s
     }
+}
+
+/// The platen strain near which a specimen is expected to fail, from the macro properties the
+/// material file records (`measured`), for the progress line; `None` without them. UCS: σc/E;
+/// Brazilian: about 3·σt/E (the disc's platen strain at its peak in the shipped calibrations).
+fn expected_failure_strain(test: LabTest, material: &RockMaterial) -> Option<f64> {
+    let m = material.measured.as_ref()?;
+    let strength = match test {
+        LabTest::Ucs => m.compressive_strength_pa,
+        LabTest::Brazilian => 3.0 * m.tensile_strength_pa,
+    };
+    (m.young_modulus_pa > 0.0 && strength > 0.0).then(|| strength / m.young_modulus_pa)
 }

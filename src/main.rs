@@ -597,8 +597,15 @@ fn main() -> ExitCode {
             };
             let (r_min, r_max) = parse_radii(&radii)?;
             let target = calibrate::parse_targets(&target)?;
-            let table_path = table.unwrap_or_else(|| default_table(dim));
-            let table = calibrate::Relationships::load(&table_path)?;
+            // Without --table: the shipped table, from the source tree when run there (a sweep
+            // may have renewed it), else the copy built into the binary.
+            let table = match table {
+                Some(path) => calibrate::Relationships::load(&path)?,
+                None if default_table(dim).exists() => {
+                    calibrate::Relationships::load(&default_table(dim))?
+                }
+                None => calibrate::Relationships::shipped(dim),
+            };
             let mut base = match &base {
                 Some(path) => {
                     let file = MaterialFile::load(path)?;

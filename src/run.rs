@@ -565,6 +565,8 @@ fn write_files(out: &Path, files: &[(String, Vec<u8>)]) -> Result<(), AppError> 
 /// printed every 10 % otherwise.
 pub(crate) struct Progress {
     total: u64,
+    /// The most steps there may be: `total` grows towards it when the run goes past it.
+    limit: u64,
     first: u64,
     enabled: bool,
     terminal: bool,
@@ -577,6 +579,7 @@ impl Progress {
     pub(crate) fn new(total: u64, enabled: bool) -> Self {
         Self {
             total,
+            limit: total,
             first: 0,
             enabled,
             terminal: std::io::stderr().is_terminal(),
@@ -584,6 +587,13 @@ impl Progress {
             last: Instant::now(),
             last_decile: 0,
         }
+    }
+
+    /// A run expected to end after `total` steps that may go on up to `limit` (a laboratory test
+    /// ends at failure, not at its step limit).
+    pub(crate) fn up_to(mut self, limit: u64) -> Self {
+        self.limit = limit.max(self.total);
+        self
     }
 
     /// A resumed run: its rate and ETA count from `step`.
@@ -597,6 +607,10 @@ impl Progress {
             return;
         }
         let step = sim.clock().step;
+        if step > self.total && self.total < self.limit {
+            self.total = (2 * self.total).min(self.limit);
+            self.last_decile = step * 10 / self.total.max(1);
+        }
         let decile = step * 10 / self.total.max(1);
         let due = if self.terminal {
             self.last.elapsed() > Duration::from_millis(500)

@@ -229,6 +229,7 @@ pub fn default_bond_gap() -> NonNegative {
 pub struct ShapeSpec(pub Region);
 
 #[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 enum RawShape {
     Box {
         min: DVec3,
@@ -283,6 +284,7 @@ impl TryFrom<RawShape> for ShapeSpec {
 pub struct PackingSpec(pub PackingKind);
 
 #[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 enum RawPacking {
     Random {
         r_min: Positive,
@@ -311,6 +313,15 @@ impl TryFrom<RawPacking> for PackingSpec {
                     return Err(format!(
                         "r_min = {} m is larger than r_max = {} m; swap them",
                         r_min.0, r_max.0
+                    ));
+                }
+                // The time step and the neighbour search follow the smallest particle.
+                if r_max.0 > 10.0 * r_min.0 {
+                    return Err(format!(
+                        "r_max / r_min = {:.3e} is over 10: the time step and the neighbour \
+                         search would follow the smallest particle; rocks are packed with \
+                         ratios of 1.5 to 3",
+                        r_max.0 / r_min.0
                     ));
                 }
                 PackingKind::Random {
@@ -373,6 +384,7 @@ pub struct RotationSpec {
 }
 
 #[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum ToolShapeSpec {
     /// Point-attack pick (m, degrees); its apex is the body origin.
     Pick {
@@ -407,6 +419,7 @@ pub enum ToolShapeSpec {
 }
 
 #[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum MotionSpec {
     /// Constant velocity (m/s).
     Translate { velocity: DVec3 },
@@ -812,9 +825,14 @@ pub fn parse_ron<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Res
     let mut de = ron::Deserializer::from_str_with_options(text, &options)
         .map_err(|e| spanned(e, String::new()))?;
     let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let field = match e.path().to_string() {
-            p if p == "." || p.is_empty() => String::new(),
-            p => format!("{p}: "),
+        // A syntax error has no field yet: its path ends in `?`, and the place is given as the
+        // value it is in.
+        let path = e.path().to_string();
+        let field = match path.strip_suffix(".?").or(path.strip_suffix('?')) {
+            _ if path == "." || path.is_empty() => String::new(),
+            Some("") => String::new(),
+            Some(within) => format!("in {within}: "),
+            None => format!("{path}: "),
         };
         let inner = e.into_inner();
         spanned(de.span_error(inner), field)

@@ -50,6 +50,9 @@ impl ToolFrame {
     }
 }
 
+/// The largest tool accepted (m across its body origin): more than any cutterhead.
+const MAX_TOOL_SIZE: f64 = 100.0;
+
 fn build_tool(
     file: &SceneFile,
     k: usize,
@@ -244,6 +247,14 @@ fn build_tool(
             )
         }
     };
+    let size = 2.0 * surface.reach();
+    if !(size.is_finite() && size <= MAX_TOOL_SIZE) {
+        return Err(at(format!(
+            "tool \"{}\" is {size:e} m across; a cutting tool is at most {MAX_TOOL_SIZE} m: \
+             give its dimensions in metres",
+            spec.name
+        )));
+    }
     let law = ContactLaw {
         kn: spec.kn.0,
         kt: spec.kt.0,

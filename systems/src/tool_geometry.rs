@@ -698,6 +698,9 @@ pub struct FacetGrid {
     listed: Vec<(DVec3, DVec3)>,
 }
 
+/// The most cells a facet grid holds.
+const MAX_GRID_CELLS: f64 = 16.0 * 1024.0 * 1024.0;
+
 /// How far beyond its bounding box a facet is listed, in cells.
 const LISTING_MARGIN: f64 = 0.1;
 
@@ -710,10 +713,14 @@ impl FacetGrid {
             lo = lo.min(v);
             hi = hi.max(v);
         }
-        let dims = {
-            let n = ((hi - lo) / cell).floor().as_uvec3() + 1;
-            [n.x as usize, n.y as usize, n.z as usize]
-        };
+        // A tool many thousand cells across gets coarser cells: the grid stays small, and only
+        // the search slows.
+        let cells_along = |cell: f64| ((hi - lo) / cell).floor() + 1.0;
+        let mut cell = cell;
+        while cells_along(cell).element_product() > MAX_GRID_CELLS {
+            cell *= 2.0;
+        }
+        let dims = cells_along(cell).to_array().map(|n| n as usize);
         let mut grid = Self {
             origin: lo,
             cell,

@@ -1,0 +1,211 @@
+//! Fuzzing the scene reader: shipped scenes with a number swapped for an extreme one, a
+//! character deleted or inserted, or a line dropped or doubled are read (and, when small,
+//! prepared) without a panic and within seconds: every one is accepted or refused with an error
+//! that names the file. The number of cases follows `PROPTEST_CASES` (default 160), the seed
+//! `ROCKCUT_FUZZ_SEED`.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+
+use rockcut::scene::SceneFile;
+use rockcut::scene_checks::estimate;
+use rockcut::setup::prepare;
+
+/// Every shipped and test scene with its text.
+fn scenes() -> Vec<(PathBuf, String)> {
+    let mut out = Vec::new();
+    for dir in ["scenes", "tests/scenes"] {
+        let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+            .collect();
+        paths.sort();
+        for p in paths {
+            let text = std::fs::read_to_string(&p).unwrap();
+            out.push((p, text));
+        }
+    }
+    out
+}
+
+const EXTREMES: [&str; 12] = [
+    "0",
+    "-1",
+    "1e300",
+    "-1e300",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e-300",
+    "18446744073709551615",
+    "0.5",
+    "1e9",
+    "-0.0",
+];
+
+#[derive(Clone, Debug)]
+enum Mutation {
+    /// The k-th number (mod the count) becomes one of [`EXTREMES`].
+    Number(usize, usize),
+    DeleteChar(usize),
+    InsertChar(usize, char),
+    DropLine(usize),
+    DoubleLine(usize),
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    prop_oneof![
+        4 => (any::<usize>(), 0..EXTREMES.len()).prop_map(|(k, v)| Mutation::Number(k, v)),
+        1 => any::<usize>().prop_map(Mutation::DeleteChar),
+        1 => (any::<usize>(), prop::sample::select(vec![',', '(', ')', '[', ']', ':', '"', '-', '9']))
+            .prop_map(|(p, c)| Mutation::InsertChar(p, c)),
+        1 => any::<usize>().prop_map(Mutation::DropLine),
+        1 => any::<usize>().prop_map(Mutation::DoubleLine),
+    ]
+}
+
+/// Byte ranges of the numbers in `text`.
+fn numbers(text: &str) -> Vec<(usize, usize)> {
+    let bytes = text.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < bytes.len() {
+        let starts = bytes[i].is_ascii_digit()
+            && (i == 0 || !(bytes[i - 1].is_ascii_alphanumeric() || bytes[i - 1] == b'_'));
+        if starts {
+            let begin = i;
+            while i < bytes.len()
+                && (bytes[i].is_ascii_alphanumeric() || bytes[i] == b'.' || bytes[i] == b'-')
+            {
+                i += 1;
+            }
+            out.push((begin, i));
+        } else {
+            i += 1;
+        }
+    }
+    out
+}
+
+fn char_boundary(text: &str, at: usize) -> usize {
+    (0..=at.min(text.len()))
+        .rev()
+        .find(|&i| text.is_char_boundary(i))
+        .unwrap_or(0)
+}
+
+fn apply(text: &str, m: &Mutation) -> String {
+    let mut t = text.to_owned();
+    match *m {
+        Mutation::Number(k, v) => {
+            let found = numbers(text);
+            if let Some(&(a, b)) = found.get(k % found.len().max(1)) {
+                t.replace_range(a..b, EXTREMES[v]);
+            }
+        }
+        Mutation::DeleteChar(p) => {
+            let at = char_boundary(&t, p % t.len().max(1));
+            if at < t.len() {
+                t.remove(at);
+            }
+        }
+        Mutation::InsertChar(p, c) => {
+            let at = char_boundary(&t, p % (t.len() + 1));
+            t.insert(at, c);
+        }
+        Mutation::DropLine(l) | Mutation::DoubleLine(l) => {
+            let mut lines: Vec<&str> = text.lines().collect();
+            let k = l % lines.len().max(1);
+            if matches!(m, Mutation::DropLine(_)) {
+                lines.remove(k);
+            } else {
+                lines.insert(k, lines[k]);
+            }
+            t = lines.join("\n");
+        }
+    }
+    t
+}
+
+/// The first line that differs, as `line N: "text"`.
+fn first_changed_line(a: &str, b: &str) -> String {
+    let (la, lb): (Vec<&str>, Vec<&str>) = (a.lines().collect(), b.lines().collect());
+    let k = (0..la.len().max(lb.len()))
+        .find(|&k| la.get(k) != lb.get(k))
+        .unwrap_or(0);
+    format!("line {}: {:?}", k + 1, lb.get(k).copied().unwrap_or(""))
+}
+
+/// Small scenes are also prepared (packed, bonded, placed); large ones only read.
+const PREPARE_UP_TO: f64 = 4000.0;
+
+fn read_and_prepare(path: &Path, text: String) -> Result<(), String> {
+    let file = SceneFile::parse(path, text).map_err(|e| e.to_string())?;
+    let s = &file.scene;
+    let particles: f64 = s
+        .specimens
+        .iter()
+        .map(|sp| estimate(s.dimension, &sp.shape.0, &sp.packing.0).particles)
+        .sum();
+    if particles <= PREPARE_UP_TO {
+        prepare(&file).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// A fixed seed, so that every run (and CI) tries the same cases; `ROCKCUT_FUZZ_SEED=N` tries
+/// others.
+fn rng() -> TestRng {
+    match std::env::var("ROCKCUT_FUZZ_SEED")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+    {
+        Some(seed) => {
+            let mut bytes = [0u8; 32];
+            bytes[..8].copy_from_slice(&seed.to_le_bytes());
+            TestRng::from_seed(RngAlgorithm::ChaCha, &bytes)
+        }
+        None => TestRng::deterministic_rng(RngAlgorithm::ChaCha),
+    }
+}
+
+#[test]
+fn no_mutated_scene_panics_or_hangs() {
+    let scenes = scenes();
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(160);
+    let mut runner = TestRunner::new_with_rng(
+        Config {
+            cases,
+            failure_persistence: None,
+            ..Config::default()
+        },
+        rng(),
+    );
+    let strategy = (0..scenes.len(), mutation());
+    runner
+        .run(&strategy, |(k, m)| {
+            let (path, text) = &scenes[k];
+            let mutated = apply(text, &m);
+            let change = first_changed_line(text, &mutated);
+            let started = Instant::now();
+            let outcome = read_and_prepare(path, mutated);
+            let took = started.elapsed();
+            prop_assert!(
+                took < Duration::from_secs(30),
+                "{}: {change} took {took:?}",
+                path.display()
+            );
+            if let Err(e) = outcome {
+                prop_assert!(e.contains(".ron"), "{}: {change}: {e}", path.display());
+            }
+            Ok(())
+        })
+        .unwrap();
+}
