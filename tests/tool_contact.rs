@@ -1,6 +1,7 @@
 //! Particle–tool contact: faces, edges and vertices; continuity across facets; friction from a
 //! moving and a rotating tool; the rolling disc's zero slip; tool meshes on disk.
 
+#[path = "../systems/tests/common/mod.rs"]
 mod common;
 
 use std::path::Path;

@@ -3,6 +3,7 @@
 //! S·k·F_n·s/H, and a small 2D cut with heat and wear closes its energy balance, loses elements
 //! and cuts with about the force of the surface tool on the same cut.
 
+#[path = "../systems/tests/common/mod.rs"]
 mod common;
 
 use std::path::Path;

@@ -3,6 +3,7 @@
 //! ratio, the volume the surface loses equals the volume worn, and heavy wear keeps the mesh
 //! closed with no facet turned over.
 
+#[path = "../systems/tests/common/mod.rs"]
 mod common;
 
 use bevy_ecs::prelude::*;
