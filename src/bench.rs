@@ -20,11 +20,11 @@ use rockcut_systems::params::{ContactLaw, Dimension, SimClock};
 use rockcut_systems::tools::{Tool, ToolFacets, ToolMotion};
 use rockcut_systems::{AssemblySetup, Simulation, Stage};
 
-use crate::rerun_log::{log_to_rerun, RerunLogger};
-use crate::run::AppError;
+use crate::error::AppError;
+use crate::scene::setup::ready;
+use crate::scene::tool_shapes::Pick;
 use crate::scene::{ColorBy, SceneFile};
-use crate::setup::ready;
-use crate::tool_shapes::Pick;
+use crate::view::rerun_log::{log_to_rerun, RerunLogger};
 
 /// One measured configuration.
 #[derive(Clone, Debug, Serialize)]

@@ -6,16 +6,18 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::{Parser, Subcommand};
 
-use rockcut::calibrate;
-use rockcut::checkpoint_file::CheckpointEvery;
+use rockcut::error::AppError;
+use rockcut::lab::calibrate;
+use rockcut::lab::conductivity;
+use rockcut::lab::series::run_lab_series;
 use rockcut::lab::{parse_radii, LabOptions, LabOverrides, LabTest};
-use rockcut::lab_conductivity;
-use rockcut::lab_series::run_lab_series;
-use rockcut::material_file::MaterialFile;
-use rockcut::run::{resume_run, run_scene, AppError, RerunMode, RunOptions, RunSummary};
+use rockcut::run::checkpoint_file::CheckpointEvery;
+use rockcut::run::RerunMode;
+use rockcut::run::{resume_run, run_scene, RunOptions, RunSummary};
+use rockcut::scene::edit::Setting;
+use rockcut::scene::material_file::MaterialFile;
+use rockcut::scene::setup::prepare;
 use rockcut::scene::SceneFile;
-use rockcut::scene_edit::Setting;
-use rockcut::setup::prepare;
 use rockcut::study::{self, Study, Vary};
 use rockcut_systems::params::Dimension;
 
@@ -352,11 +354,11 @@ fn check(path: &std::path::Path) -> Result<(), AppError> {
     }
     println!("  bonds          {}", setup.bonds.list.len());
     let bytes =
-        rockcut::scene_checks::bytes_per_particle(s.dimension) * setup.particles.len() as f64;
+        rockcut::scene::checks::bytes_per_particle(s.dimension) * setup.particles.len() as f64;
     println!(
         "  memory         about {:.0} MB while stepping (limit {} particles: ROCKCUT_MAX_PARTICLES)",
         bytes / 1e6,
-        rockcut::scene_checks::max_particles()
+        rockcut::scene::checks::max_particles()
     );
     for w in &s.walls {
         println!(
@@ -486,7 +488,7 @@ fn main() -> ExitCode {
                         ));
                     }
                     let command: Vec<String> = std::env::args().skip(1).collect();
-                    let cmd = lab_conductivity::ConductivityCommand {
+                    let cmd = conductivity::ConductivityCommand {
                         material,
                         out,
                         target,
@@ -495,15 +497,14 @@ fn main() -> ExitCode {
                         progress: !quiet,
                         command_line: format!("rockcut {}", command.join(" ")),
                     };
-                    let outcome = thread_pool(threads)?.install(|| {
-                        lab_conductivity::run_command(&cmd, &Default::default(), stop)
-                    })?;
+                    let outcome = thread_pool(threads)?
+                        .install(|| conductivity::run_command(&cmd, &Default::default(), stop))?;
                     println!("{}", outcome.report);
                     println!("outputs in {}", outcome.out.display());
                     if outcome.calibration.as_ref().is_some_and(|c| !c.verified) {
                         eprintln!(
                             "warning: the verification run is not within {:.0} % of the target",
-                            100.0 * lab_conductivity::VERIFY_TOLERANCE
+                            100.0 * conductivity::VERIFY_TOLERANCE
                         );
                     }
                     return Ok(());
@@ -686,20 +687,22 @@ fn main() -> ExitCode {
         Command::Assets { out } => (|| {
             std::fs::create_dir_all(&out)
                 .map_err(|e| AppError(format!("{}: cannot create: {e}", out.display())))?;
-            for (name, bytes) in rockcut::tool_shapes::standard_assets() {
+            for (name, bytes) in rockcut::scene::tool_shapes::standard_assets() {
                 let path = out.join(name);
-                rockcut::output::write_atomic(&path, &bytes)
+                rockcut::files::write_atomic(&path, &bytes)
                     .map_err(|e| AppError(format!("{}: cannot write: {e}", path.display())))?;
                 println!("wrote {}", path.display());
             }
             Ok(())
         })(),
-        Command::Inspect { recording } => rockcut::recording::read_summary(&recording).map(|s| {
-            println!(
-                "{}",
-                serde_json::to_string_pretty(&s).expect("summary serialises")
-            );
-        }),
+        Command::Inspect { recording } => {
+            rockcut::view::recording::read_summary(&recording).map(|s| {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&s).expect("summary serialises")
+                );
+            })
+        }
         Command::Scale {
             material,
             radii,
@@ -719,18 +722,19 @@ fn main() -> ExitCode {
                 out.display(),
                 file.material.name
             );
-            rockcut::output::write_atomic(
+            rockcut::files::write_atomic(
                 &out,
-                rockcut::material_file::to_ron(&scaled, &header).as_bytes(),
+                rockcut::scene::material_file::to_ron(&scaled, &header).as_bytes(),
             )
             .map_err(|e| AppError(format!("{}: cannot write: {e}", out.display())))?;
             println!("{}", out.display());
             Ok(())
         })(),
-        Command::Report { run_dir, out } => rockcut::report::write_report(&run_dir, out.as_deref())
-            .map(|path| {
+        Command::Report { run_dir, out } => {
+            rockcut::view::report::write_report(&run_dir, out.as_deref()).map(|path| {
                 println!("{}", path.display());
-            }),
+            })
+        }
         Command::Study {
             scene,
             varies,

@@ -13,11 +13,11 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use crate::output::write_files_into;
-use crate::plot::{LinePlot, Series};
-use crate::run::AppError;
+use crate::error::AppError;
+use crate::files::write_files_into;
+use crate::scene::edit::Setting;
 use crate::scene::SceneFile;
-use crate::scene_edit::Setting;
+use crate::view::plot::{LinePlot, Series};
 
 /// One `--vary FIELD=V1,V2,…`: a scene path and its values (RON text each).
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -170,7 +170,7 @@ impl Case {
         let expected = std::fs::read_to_string(scene)
             .ok()
             .zip(self.parsed_settings().ok())
-            .and_then(|(text, settings)| crate::scene_edit::apply_all(&text, &settings).ok());
+            .and_then(|(text, settings)| crate::scene::edit::apply_all(&text, &settings).ok());
         let ran = std::fs::read_to_string(case_dir.join("scene.ron")).ok();
         expected.is_some()
             && ran == expected

@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use rockcut::checkpoint_file::{CheckpointFile, CHECKPOINT_NAME};
+use rockcut::run::checkpoint_file::{CheckpointFile, CHECKPOINT_NAME};
+use rockcut::scene::edit::Setting;
+use rockcut::scene::setup::ready;
 use rockcut::scene::SceneFile;
-use rockcut::scene_edit::Setting;
-use rockcut::setup::ready;
 use rockcut_systems::Simulation;
 
 fn simulation(scene: &str, settings: &[&str]) -> Simulation {
@@ -238,7 +238,7 @@ fn a_checkpoint_of_another_format_is_refused_with_what_to_do() {
     let format_at = b"rockcut checkpoint\n".len();
     assert_eq!(
         bytes[format_at],
-        rockcut::checkpoint_file::CHECKPOINT_FORMAT as u8
+        rockcut::run::checkpoint_file::CHECKPOINT_FORMAT as u8
     );
     bytes[format_at] += 1;
     std::fs::write(&path, bytes).unwrap();

@@ -4,9 +4,10 @@
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-use rockcut::recording::read_summary;
-use rockcut::run::{run_scene, RerunMode, RunOptions, RunSummary};
+use rockcut::run::RerunMode;
+use rockcut::run::{run_scene, RunOptions, RunSummary};
 use rockcut::scene::SceneFile;
+use rockcut::view::recording::read_summary;
 
 fn run(scene: &str, rerun: RerunMode, out: &Path) -> RunSummary {
     let file = SceneFile::load(Path::new(scene)).expect("scene loads");

@@ -5,9 +5,10 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 use glam::DVec3;
-use rockcut::run::{run_scene, RerunMode, RunOptions};
+use rockcut::run::RerunMode;
+use rockcut::run::{run_scene, RunOptions};
+use rockcut::scene::setup::prepare;
 use rockcut::scene::SceneFile;
-use rockcut::setup::prepare;
 use rockcut_systems::Simulation;
 
 /// Runs a scene and returns the initial positions, the simulation at the end, and the steps.

@@ -5,10 +5,11 @@
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-use rockcut::heat_section::heat_plugin;
-use rockcut::run::{run_scene, RerunMode, RunOptions};
+use rockcut::run::RerunMode;
+use rockcut::run::{run_scene, RunOptions};
+use rockcut::scene::heat_section::heat_plugin;
+use rockcut::scene::setup::prepare;
 use rockcut::scene::SceneFile;
-use rockcut::setup::prepare;
 use rockcut_systems::heat::{Thermal, ToolThermal};
 use rockcut_systems::tools::ToolOrder;
 use rockcut_systems::Simulation;

@@ -5,12 +5,12 @@
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use rockcut::calibrate::{
+use rockcut::lab::calibrate::{
     calibrate, measure, sweep, CalibrationRequest, Relationships, StrengthPriority, SweepPlan,
 };
+use rockcut::lab::series::run_lab_series;
 use rockcut::lab::{brazilian_tensile_strength, run_lab, LabOptions, LabResult, LabTest};
-use rockcut::lab_series::run_lab_series;
-use rockcut::material_file::{MaterialFile, RockMaterial};
+use rockcut::scene::material_file::{MaterialFile, RockMaterial};
 
 /// A 2D material file: radii 1–1.5 mm, UCS 30 × 60 mm, Brazilian disc 40 mm, at `rate` (1/s).
 fn small_material(kn: f64, kt: f64, rn: f64, rt: f64, rate: f64) -> MaterialFile {
@@ -283,7 +283,7 @@ fn a_series_of_specimens_reports_the_mean_and_scatter_of_its_packings() {
 /// A calibration to the paper's sandstone, strength priority tensile, Rt/Rn free.
 fn sandstone_request(tolerance: f64, max_iterations: usize) -> CalibrationRequest {
     CalibrationRequest {
-        target: rockcut::material_file::MacroProperties {
+        target: rockcut::scene::material_file::MacroProperties {
             young_modulus_pa: 18.69e9,
             poisson_ratio: 0.23,
             compressive_strength_pa: 127.8e6,

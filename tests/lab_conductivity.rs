@@ -5,10 +5,10 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-use rockcut::lab_conductivity::{
+use rockcut::lab::conductivity::{
     parse_target, run_command, run_conductivity_series, ConductivityCommand, ConductivityOptions,
 };
-use rockcut::material_file::MaterialFile;
+use rockcut::scene::material_file::MaterialFile;
 use rockcut_systems::heat::conduction::BOND_RADIUS_RATIO;
 
 fn write_material(dir: &Path, name: &str, text: &str) -> PathBuf {
@@ -28,7 +28,7 @@ fn command(material: PathBuf, out: PathBuf) -> ConductivityCommand {
 
 fn run(
     cmd: &ConductivityCommand,
-) -> Result<rockcut::lab_conductivity::ConductivityOutcome, String> {
+) -> Result<rockcut::lab::conductivity::ConductivityOutcome, String> {
     run_command(
         cmd,
         &ConductivityOptions::default(),

@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::sync::OnceLock;
 
-use rockcut::run::{run_scene, RerunMode, RunOptions, RunSummary};
+use rockcut::run::RerunMode;
+use rockcut::run::{run_scene, RunOptions, RunSummary};
 use rockcut::scene::SceneFile;
 
 /// A finished run: its folder (kept for the test binary's life) and summary.
@@ -196,7 +197,7 @@ fn chromium() -> PathBuf {
 #[test]
 fn report_renders_in_a_browser_with_its_figures() {
     let run = roadheader();
-    let report = rockcut::report::write_report(run.dir.path(), None).unwrap();
+    let report = rockcut::view::report::write_report(run.dir.path(), None).unwrap();
     let html = std::fs::read_to_string(&report).unwrap();
     for section in [
         "Tool forces",

@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
+use rockcut::scene::setup::prepare;
 use rockcut::scene::{SceneError, SceneFile};
-use rockcut::setup::prepare;
 
 const GOOD: &str = include_str!("scenes/small_compression_2d.ron");
 
@@ -245,7 +245,7 @@ fn material_file_errors_name_the_material_file_and_the_fix() {
 
 #[test]
 fn calibration_targets_and_radius_ranges_are_checked() {
-    use rockcut::calibrate::parse_targets;
+    use rockcut::lab::calibrate::parse_targets;
     use rockcut::lab::parse_radii;
     let t = parse_targets("E=18.69GPa,nu=0.23,sigma_c=127.8MPa,sigma_t=12.3MPa").unwrap();
     assert_eq!(
@@ -305,10 +305,10 @@ fn every_shipped_scene_and_material_file_reads() {
             if path.extension().is_some_and(|e| e == "ron") {
                 let text = std::fs::read_to_string(&path).unwrap();
                 if text.contains("ToolMaterial(") {
-                    rockcut::heat_section::ToolMaterial::load(&path)
+                    rockcut::scene::heat_section::ToolMaterial::load(&path)
                         .unwrap_or_else(|e| panic!("{e}"));
                 } else if text.contains("RockMaterial(") {
-                    rockcut::material_file::MaterialFile::load(&path)
+                    rockcut::scene::material_file::MaterialFile::load(&path)
                         .unwrap_or_else(|e| panic!("{e}"));
                 } else {
                     let file = SceneFile::load(&path).unwrap_or_else(|e| panic!("{e}"));
@@ -373,7 +373,7 @@ fn heat_error(from: &str, to: &str) -> String {
         Err(e) => e.to_string(),
         Ok(file) => match prepare(&file)
             .map(|p| rockcut_systems::Simulation::new(p.setup))
-            .and_then(|sim| rockcut::heat_section::heat_plugin(&file, &sim).map(|_| ()))
+            .and_then(|sim| rockcut::scene::heat_section::heat_plugin(&file, &sim).map(|_| ()))
         {
             Err(e) => e.to_string(),
             Ok(()) => panic!("{to:?} was accepted"),

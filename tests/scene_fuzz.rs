@@ -10,9 +10,9 @@ use std::time::{Duration, Instant};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
+use rockcut::scene::checks::estimate;
+use rockcut::scene::setup::prepare;
 use rockcut::scene::SceneFile;
-use rockcut::scene_checks::estimate;
-use rockcut::setup::prepare;
 
 /// Every shipped and test scene with its text.
 fn scenes() -> Vec<(PathBuf, String)> {

@@ -4,8 +4,8 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use rockcut::scene::setup::prepare;
 use rockcut::scene::{SceneError, SceneFile};
-use rockcut::setup::prepare;
 
 const PICK: &str = include_str!("scenes/small_pick_2d.ron");
 const PICK_3D: &str = include_str!("scenes/small_pick_3d.ron");

@@ -11,7 +11,8 @@ use re_log_encoding::Decoder;
 use rerun::external::arrow::array::{Array, AsArray};
 use rerun::external::arrow::datatypes::{Float64Type, UInt32Type};
 use rerun::log::{Chunk, LogMsg};
-use rockcut::run::{run_scene, RerunMode, RunOptions, RunSummary};
+use rockcut::run::RerunMode;
+use rockcut::run::{run_scene, RunOptions, RunSummary};
 use rockcut::scene::SceneFile;
 
 /// One logged row of a component: its `step` (None when static) and its values as numbers

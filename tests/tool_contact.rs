@@ -8,10 +8,10 @@ use std::path::Path;
 
 use common::*;
 use glam::{DQuat, DVec3};
-use rockcut::mesh_io;
+use rockcut::scene::mesh_io;
+use rockcut::scene::setup::prepare;
+use rockcut::scene::tool_shapes::{Disc, Pick};
 use rockcut::scene::SceneFile;
-use rockcut::setup::prepare;
-use rockcut::tool_shapes::{Disc, Pick};
 use rockcut_systems::params::{ContactLaw, Damping, Dimension, Materials, SimClock};
 use rockcut_systems::particles::Particles;
 use rockcut_systems::tool_geometry::{SurfaceError, ToolSurface};
@@ -259,7 +259,7 @@ fn generated_tools_are_closed_and_outward_and_survive_stl_and_obj() {
 
 #[test]
 fn the_shipped_assets_are_what_the_generator_makes() {
-    for (name, bytes) in rockcut::tool_shapes::standard_assets() {
+    for (name, bytes) in rockcut::scene::tool_shapes::standard_assets() {
         let shipped = std::fs::read(Path::new("assets").join(name)).expect("asset shipped");
         assert!(
             shipped == bytes,

@@ -13,7 +13,8 @@ use bevy_ecs::prelude::*;
 use bevy_ecs::system::RunSystemOnce;
 use common::*;
 use glam::{DQuat, DVec3};
-use rockcut::run::{run_scene, RerunMode, RunOptions, RunSummary};
+use rockcut::run::RerunMode;
+use rockcut::run::{run_scene, RunOptions, RunSummary};
 use rockcut::scene::SceneFile;
 use rockcut_systems::bonds::Bonds;
 use rockcut_systems::heat::{

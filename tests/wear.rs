@@ -395,7 +395,7 @@ fn wear_the_tip(surface: ToolSurface, per_reshape: f64, reshapes: usize) -> Tool
 
 #[test]
 fn heavy_wear_keeps_the_mesh_closed_and_blunts_the_tip() {
-    let pick = rockcut::tool_shapes::Pick {
+    let pick = rockcut::scene::tool_shapes::Pick {
         tip_radius: 1.0e-3,
         cone_angle_deg: 80.0,
         tip_length: 6.0e-3,

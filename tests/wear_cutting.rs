@@ -4,7 +4,8 @@
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-use rockcut::run::{run_scene, RerunMode, RunOptions, RunSummary};
+use rockcut::run::RerunMode;
+use rockcut::run::{run_scene, RunOptions, RunSummary};
 use rockcut::scene::SceneFile;
 
 fn run(file: &SceneFile, out: &Path) -> RunSummary {
@@ -70,7 +71,7 @@ fn cut_without_wear(worn_csv: Option<&str>) -> SceneFile {
 
 /// The scene's pick section (tests/scenes/small_pick_wear_2d.ron).
 fn sharp_section() -> rockcut_systems::tool_geometry::ToolSurface {
-    rockcut::tool_shapes::Pick {
+    rockcut::scene::tool_shapes::Pick {
         tip_radius: 1.0e-3,
         cone_angle_deg: 80.0,
         tip_length: 6.0e-3,

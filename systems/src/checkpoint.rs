@@ -114,7 +114,7 @@ fn save_resource<R>(world: &mut World) -> Result<Vec<u8>, CheckpointError>
 where
     R: Resource + Serialize,
 {
-    encode(&*world.resource::<R>(), type_name::<R>())
+    encode(world.resource::<R>(), type_name::<R>())
 }
 
 fn load_resource<R>(world: &mut World, bytes: &[u8]) -> Result<(), CheckpointError>

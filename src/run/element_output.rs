@@ -11,8 +11,8 @@ use rockcut_systems::tools::{Tool, ToolOrder};
 use rockcut_systems::wear::ElementWear;
 use rockcut_systems::Simulation;
 
-use crate::rerun_log::{colormap, RerunLogger};
-use crate::wear_output::ToolWearSummary;
+use crate::run::wear_output::ToolWearSummary;
+use crate::view::rerun_log::{colormap, RerunLogger};
 
 /// The element tool `name`'s elements and wear, when it is one with the wear model on.
 fn element_wear<'a>(

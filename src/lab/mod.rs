@@ -14,6 +14,10 @@
 //!   platen force until the disc splits (its second-largest bonded piece holds a fifth of the
 //!   particles) and t the thickness (1 m in 2D).
 
+pub mod calibrate;
+pub mod conductivity;
+pub mod series;
+
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -27,16 +31,18 @@ use rockcut_systems::params::Dimension;
 use rockcut_systems::particles::Particles;
 use rockcut_systems::Simulation;
 
-use crate::material_file::{MaterialFile, RockMaterial};
-use crate::output::write_files_into;
-use crate::plot::{LinePlot, Series};
-use crate::rerun_log::{attach_logger, close_stream, open_stream};
-use crate::run::{AppError, Progress, RerunMode};
+use crate::error::AppError;
+use crate::files::write_files_into;
+use crate::progress::Progress;
+use crate::scene::material_file::{MaterialFile, RockMaterial};
+use crate::scene::setup::prepare;
 use crate::scene::{
     ColorBy, DtSpec, EndSpec, OutputSpec, SafetyFactor, Scene, SceneFile, ShapeSpec, SpecimenSpec,
     TimeSpec, WallSpec,
 };
-use crate::setup::prepare;
+use crate::view::plot::{LinePlot, Series};
+use crate::view::rerun_log::RerunMode;
+use crate::view::rerun_log::{attach_logger, close_stream, open_stream};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum LabTest {
@@ -406,7 +412,7 @@ fn radial(x: DVec3, axis: DVec3) -> f64 {
 pub(crate) fn prepare_specimen(
     file: &MaterialFile,
     test: LabTest,
-) -> Result<(Specimen, crate::setup::Prepared), AppError> {
+) -> Result<(Specimen, crate::scene::setup::Prepared), AppError> {
     let spec = specimen(&file.material, test);
     let scene = lab_scene(&file.material, test, &spec);
     // Errors of the generated scene point into the material file, where its fields come from.

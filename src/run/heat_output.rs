@@ -11,7 +11,7 @@ use rockcut_systems::params::SimClock;
 use rockcut_systems::tools::{Tool, ToolOrder};
 use rockcut_systems::Simulation;
 
-use crate::plot::{LinePlot, Series};
+use crate::view::plot::{LinePlot, Series};
 
 /// One tool's temperature history: rows of t (s), peak, capacity-weighted mean and the peak
 /// of the nodes its contacts heated in that step (°C; NaN when nothing touched it).

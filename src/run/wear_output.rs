@@ -13,9 +13,9 @@ use rockcut_systems::tools::{Tool, ToolFacets, ToolOrder};
 use rockcut_systems::wear::{ElementWear, ToolWear, WearParameters};
 use rockcut_systems::Simulation;
 
-use crate::element_output::{element_tool_summary, worn_elements_csv};
-use crate::mesh_io::{obj_text, stl_bytes};
-use crate::plot::{LinePlot, Series, PLOT_ASPECT};
+use crate::run::element_output::{element_tool_summary, worn_elements_csv};
+use crate::scene::mesh_io::{obj_text, stl_bytes};
+use crate::view::plot::{LinePlot, Series, PLOT_ASPECT};
 
 /// One tool's wear history: rows of t (s), worn volume, volume taken off the surface (m³; 2D
 /// m² per m), deepest wear (m), elements removed (a tool of elements; 0 for a surface).

@@ -39,7 +39,7 @@ pub const PLOT_ASPECT: f64 = (WIDTH - LEFT - RIGHT) as f64 / (HEIGHT - TOP - BOT
 pub(crate) fn register_font() {
     static FONT: Once = Once::new();
     FONT.call_once(|| {
-        let bytes = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+        let bytes = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
         plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
             .unwrap_or_else(|_| panic!("the shipped DejaVu Sans font is a valid TrueType font"));
     });

@@ -13,11 +13,11 @@ use serde::Serialize;
 use rockcut_systems::packing::PackingKind;
 use rockcut_systems::params::Dimension;
 
+use crate::error::AppError;
+use crate::files::write_files_into;
 use crate::lab::{run_lab, CurvePoint, LabOptions, LabResult, LabTest};
-use crate::material_file::{MaterialFile, RockMaterial};
-use crate::output::write_files_into;
-use crate::plot::{LinePlot, Series};
-use crate::run::AppError;
+use crate::scene::material_file::{MaterialFile, RockMaterial};
+use crate::view::plot::{LinePlot, Series};
 
 /// Mean, sample standard deviation and the specimens' values of one property.
 #[derive(Clone, Debug, Serialize)]

@@ -9,12 +9,12 @@ use rockcut_systems::simulation::bond_range;
 use rockcut_systems::walls::Wall;
 use rockcut_systems::{bonds::Bonds, AssemblySetup, Simulation};
 
-use crate::element_tools::element_physics;
-use crate::heat_section::heat_plugin;
-use crate::mesh_io;
+use crate::scene::element_tools::element_physics;
+use crate::scene::heat_section::heat_plugin;
+use crate::scene::mesh_io;
+use crate::scene::tool_shapes::{Disc, Pick};
+use crate::scene::wear_section::wear_plugin;
 use crate::scene::{DtSpec, EndSpec, MotionSpec, SceneError, SceneFile, ToolShapeSpec, ToolSpec};
-use crate::tool_shapes::{Disc, Pick};
-use crate::wear_section::wear_plugin;
 use glam::DQuat;
 use rockcut_systems::params::Dimension;
 use rockcut_systems::tools::{Tool, ToolFacets, ToolMotion};
@@ -274,7 +274,7 @@ fn build_tool(
 pub struct Prepared {
     pub setup: AssemblySetup,
     /// Where each tool stands at the start and its gap to the rock.
-    pub tool_placements: Vec<crate::scene_checks::ToolPlacement>,
+    pub tool_placements: Vec<crate::scene::checks::ToolPlacement>,
     /// The frame each tool's force components are reported in, in tool order.
     pub tool_frames: Vec<ToolFrame>,
     pub packings: Vec<PackingStats>,
@@ -393,9 +393,9 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
     };
     let steps = match scene.time.end {
         EndSpec::Steps(n) => n,
-        EndSpec::Seconds(t) => crate::scene_checks::steps_for(file, t.0, setup.dt)?,
+        EndSpec::Seconds(t) => crate::scene::checks::steps_for(file, t.0, setup.dt)?,
     };
-    let tool_placements = crate::scene_checks::check_placement(file, &setup)?;
+    let tool_placements = crate::scene::checks::check_placement(file, &setup)?;
     Ok(Prepared {
         setup,
         tool_placements,

@@ -9,7 +9,7 @@ use rerun::external::arrow::array::Array;
 use rerun::log::{Chunk, LogMsg};
 use serde::Serialize;
 
-use crate::run::AppError;
+use crate::error::AppError;
 
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct RecordingSummary {

@@ -23,8 +23,8 @@ use rockcut_systems::tools::{Tool, ToolFacets, ToolOrder};
 use rockcut_systems::wear::ToolWear;
 use rockcut_systems::Simulation;
 
-use crate::output::write_atomic;
-use crate::run::{io_error, AppError};
+use crate::error::{io_error, AppError};
+use crate::files::write_atomic;
 
 /// The folder of the VTK frames inside a run folder.
 pub const VTK_FOLDER: &str = "vtk";

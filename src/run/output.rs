@@ -1,7 +1,6 @@
 //! Run outputs: atomic file writing, the wall force history and the run summary.
 
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
@@ -15,42 +14,7 @@ use rockcut_systems::particles::Particles;
 use rockcut_systems::tools::{Tool, ToolLoad, ToolOrder};
 use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
 
-use crate::setup::ToolFrame;
-
-/// Creates `out` and writes each `(file name, contents)` into it with [`write_atomic`]; errors
-/// name the file.
-pub fn write_files_into(out: &Path, files: &[(&str, Vec<u8>)]) -> Result<(), crate::run::AppError> {
-    use crate::run::AppError;
-    std::fs::create_dir_all(out).map_err(|e| {
-        AppError(format!(
-            "{}: cannot create the output folder: {e}",
-            out.display()
-        ))
-    })?;
-    for (name, bytes) in files {
-        let path = out.join(name);
-        write_atomic(&path, bytes)
-            .map_err(|e| AppError(format!("{}: cannot write: {e}", path.display())))?;
-    }
-    Ok(())
-}
-
-/// Writes `contents` to `path` through a temporary file in the same folder and a rename, so that
-/// a reader (or a crash) never sees a half-written file. The temporary name is unique to the
-/// process and the call, so that two writers of one folder do not collide.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
-    static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let call = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let tmp: PathBuf = dir.join(format!(".{name}.{}.{call}.partial", std::process::id()));
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(contents)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)
-}
+use crate::scene::setup::ToolFrame;
 
 /// What `rockcut run` writes into a run folder, by name or by extension.
 const RUN_OUTPUT_NAMES: [&str; 5] = [
@@ -65,9 +29,9 @@ const RUN_OUTPUT_EXTENSIONS: [&str; 7] = ["csv", "png", "stl", "obj", "rrd", "vt
 /// Makes `out` ready for a new run: created, and the outputs of an earlier run there removed
 /// (only when it is a run folder: one holding a `summary.json` or a `scene.ron`), so that no
 /// old file passes for this run's.
-pub fn clear_run_folder(out: &Path) -> Result<(), crate::run::AppError> {
+pub fn clear_run_folder(out: &Path) -> Result<(), crate::error::AppError> {
     let io = |what: &str, path: &Path, e: std::io::Error| {
-        crate::run::AppError(format!("{}: cannot {what}: {e}", path.display()))
+        crate::error::AppError(format!("{}: cannot {what}: {e}", path.display()))
     };
     std::fs::create_dir_all(out).map_err(|e| io("create the output folder", out, e))?;
     let is_run_folder = ["summary.json", "scene.ron"]
@@ -87,7 +51,7 @@ pub fn clear_run_folder(out: &Path) -> Result<(), crate::run::AppError> {
                 .is_some_and(|e| RUN_OUTPUT_EXTENSIONS.contains(&e));
         if ours && path.is_file() {
             std::fs::remove_file(&path).map_err(|e| io("remove the old output", &path, e))?;
-        } else if name == crate::vtk_output::VTK_FOLDER && path.is_dir() {
+        } else if name == crate::run::vtk_output::VTK_FOLDER && path.is_dir() {
             std::fs::remove_dir_all(&path).map_err(|e| io("remove the old output", &path, e))?;
         }
     }

@@ -42,14 +42,14 @@ use rockcut_systems::params::{Dimension, SimClock};
 use rockcut_systems::particles::Particles;
 use rockcut_systems::Simulation;
 
-use crate::heat_section::RockThermalSpec;
+use crate::error::AppError;
+use crate::files::{write_atomic, write_files_into};
+use crate::lab::series::{specimen_files, specimen_folder, specimen_series, Scatter, COLORS};
 use crate::lab::{prepare_specimen, LabOverrides, LabTest, Specimen};
-use crate::lab_series::{specimen_files, specimen_folder, specimen_series, Scatter, COLORS};
-use crate::material_file::{to_ron, MaterialFile, RockMaterial};
-use crate::output::{write_atomic, write_files_into};
-use crate::plot::{LinePlot, Series};
-use crate::run::AppError;
+use crate::scene::heat_section::RockThermalSpec;
+use crate::scene::material_file::{to_ron, MaterialFile, RockMaterial};
 use crate::scene::Positive;
+use crate::view::plot::{LinePlot, Series};
 
 /// Relative agreement of the heat flows in and out, and relative change of k_eff between two
 /// windows, at which the specimen is taken to be steady.

@@ -11,8 +11,10 @@ use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
-use crate::output::write_atomic;
-use crate::run::{io_error, AppError, RerunMode, RunOptions};
+use crate::error::{io_error, AppError};
+use crate::files::write_atomic;
+use crate::run::RerunMode;
+use crate::run::RunOptions;
 
 /// The checkpoint's file name in a run folder.
 pub const CHECKPOINT_NAME: &str = "checkpoint.rcp";
@@ -85,7 +87,7 @@ pub struct CheckpointFile {
     pub checkpoint_every: Option<CheckpointEvery>,
     pub vtk_every: Option<u64>,
     /// The VTK frames written up to the checkpoint.
-    pub vtk_frames: Vec<crate::vtk_output::VtkFrame>,
+    pub vtk_frames: Vec<crate::run::vtk_output::VtkFrame>,
     /// Wall-clock seconds spent stepping up to the checkpoint.
     pub wall_seconds: f64,
     pub state: Vec<u8>,

@@ -224,15 +224,16 @@ pub fn standard_assets() -> Vec<(&'static str, Vec<u8>)> {
     vec![
         (
             "pick.stl",
-            crate::mesh_io::stl_bytes(&pick, "rockcut standard point-attack pick (m)"),
+            crate::scene::mesh_io::stl_bytes(&pick, "rockcut standard point-attack pick (m)"),
         ),
         (
             "pick.obj",
-            crate::mesh_io::obj_text(&pick, "rockcut standard point-attack pick (m)").into_bytes(),
+            crate::scene::mesh_io::obj_text(&pick, "rockcut standard point-attack pick (m)")
+                .into_bytes(),
         ),
         (
             "disc.stl",
-            crate::mesh_io::stl_bytes(&disc, "rockcut standard 17-inch disc cutter (m)"),
+            crate::scene::mesh_io::stl_bytes(&disc, "rockcut standard 17-inch disc cutter (m)"),
         ),
     ]
 }

@@ -133,7 +133,7 @@ pub struct RockMaterial {
     pub measured: Option<MacroProperties>,
     /// Thermal properties of the rock (needed by scenes with a `heat` section).
     #[serde(default)]
-    pub thermal: Option<crate::heat_section::RockThermalSpec>,
+    pub thermal: Option<crate::scene::heat_section::RockThermalSpec>,
 }
 
 /// A material file with its path and text, so that errors can point into it.

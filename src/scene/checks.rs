@@ -277,7 +277,7 @@ fn check_specimens(file: &SceneFile) -> Result<(), SceneError> {
         let (lo, hi) = region.bounds();
         finite("shape corner", lo).map_err(at)?;
         finite("shape corner", hi).map_err(at)?;
-        let (_, r_max) = crate::material_file::radius_range(&sp.packing.0);
+        let (_, r_max) = crate::scene::material_file::radius_range(&sp.packing.0);
         let smallest = smallest_extent(dim, region);
         if smallest < 2.0 * r_max {
             return Err(at(format!(

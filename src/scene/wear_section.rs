@@ -15,7 +15,7 @@ use rockcut_systems::wear::{
 };
 use rockcut_systems::Simulation;
 
-use crate::heat_section::{TipSpec, ToolMaterial};
+use crate::scene::heat_section::{TipSpec, ToolMaterial};
 use crate::scene::{Positive, SceneError, SceneFile, UnitFraction};
 
 /// A tool material file's `wear` data.

@@ -23,8 +23,22 @@ use std::time::Duration;
 use bevy_ecs::system::RunSystemOnce;
 use rockcut_systems::{Simulation, Stage};
 
-use crate::run::{AppError, RerunMode};
+use crate::error::AppError;
 use crate::scene::ColorBy;
+
+/// Where the Rerun stream goes.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum RerunMode {
+    Off,
+    /// `recording.rrd` in the output folder.
+    Save,
+    /// A running viewer at this gRPC URL.
+    Connect(String),
+}
+
+impl RerunMode {
+    pub const DEFAULT_URL: &'static str = "rerun+http://127.0.0.1:9876/proxy";
+}
 
 /// The recording stream and what to log.
 #[derive(Resource)]

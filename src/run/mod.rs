@@ -1,7 +1,13 @@
 //! `rockcut run` and `rockcut resume`: steps a scene with progress, streams it to Rerun, writes
 //! the outputs as it goes and checkpoints it so that a killed run can be continued.
 
-use std::io::IsTerminal;
+pub mod checkpoint_file;
+pub mod element_output;
+pub mod heat_output;
+pub mod output;
+pub mod vtk_output;
+pub mod wear_output;
+
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -13,32 +19,22 @@ use rockcut_systems::fragments::Clusters;
 use rockcut_systems::packing::PackingStats;
 use rockcut_systems::{Simulation, Stage};
 
-use crate::checkpoint_file::{CheckpointEvery, CheckpointFile, CHECKPOINT_NAME};
-use crate::element_output::log_element_tools_to_rerun;
-use crate::heat_output::{record_temperatures, HeatSummary, TemperatureHistory};
-use crate::output::{
-    clear_run_folder, record_forces, state_digest, write_atomic, EndState, ForceHistory,
-    FragmentSummary, ToolForceSummary, WallForceSummary,
+use crate::error::{io_error, AppError};
+use crate::files::write_atomic;
+use crate::progress::Progress;
+use crate::run::checkpoint_file::{CheckpointEvery, CheckpointFile, CHECKPOINT_NAME};
+use crate::run::element_output::log_element_tools_to_rerun;
+use crate::run::heat_output::{record_temperatures, HeatSummary, TemperatureHistory};
+use crate::run::output::{
+    clear_run_folder, record_forces, state_digest, EndState, ForceHistory, FragmentSummary,
+    ToolForceSummary, WallForceSummary,
 };
-use crate::rerun_log::{attach_logger, close_stream, open_stream, RerunLogger};
+use crate::run::vtk_output::{VtkFrame, VtkSeries};
+use crate::run::wear_output::{record_wear, worn_tool_files, WearHistory, WearSummary};
+use crate::scene::setup::{ready, Ready};
 use crate::scene::SceneFile;
-use crate::setup::{ready, Ready};
-use crate::vtk_output::{VtkFrame, VtkSeries};
-use crate::wear_output::{record_wear, worn_tool_files, WearHistory, WearSummary};
-
-/// Where the Rerun stream goes.
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum RerunMode {
-    Off,
-    /// `recording.rrd` in the output folder.
-    Save,
-    /// A running viewer at this gRPC URL.
-    Connect(String),
-}
-
-impl RerunMode {
-    pub const DEFAULT_URL: &'static str = "rerun+http://127.0.0.1:9876/proxy";
-}
+pub use crate::view::rerun_log::RerunMode;
+use crate::view::rerun_log::{attach_logger, close_stream, open_stream, RerunLogger};
 
 #[derive(Clone, Debug)]
 pub struct RunOptions {
@@ -125,28 +121,6 @@ pub struct RunSummary {
     pub recording: Option<String>,
     /// The scene's `reference` values, for the report.
     pub reference: Option<crate::scene::Reference>,
-}
-
-/// An application error, already worded for the user.
-#[derive(Debug)]
-pub struct AppError(pub String);
-
-impl std::fmt::Display for AppError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for AppError {}
-
-impl From<crate::scene::SceneError> for AppError {
-    fn from(e: crate::scene::SceneError) -> Self {
-        AppError(e.to_string())
-    }
-}
-
-pub(crate) fn io_error(path: &Path, what: &str, e: std::io::Error) -> AppError {
-    AppError(format!("{}: cannot {what}: {e}", path.display()))
 }
 
 /// Runs a scene to its end (or until `stop` is raised) and writes the outputs into `opts.out`:
@@ -559,96 +533,4 @@ fn write_files(out: &Path, files: &[(String, Vec<u8>)]) -> Result<(), AppError> 
         write_atomic(&path, contents).map_err(|e| io_error(&path, "write", e))?;
     }
     Ok(())
-}
-
-/// A progress line with ETA and throughput, redrawn at most twice a second on a terminal and
-/// printed every 10 % otherwise.
-pub(crate) struct Progress {
-    total: u64,
-    /// The most steps there may be: `total` grows towards it when the run goes past it.
-    limit: u64,
-    first: u64,
-    enabled: bool,
-    terminal: bool,
-    started: Instant,
-    last: Instant,
-    last_decile: u64,
-}
-
-impl Progress {
-    pub(crate) fn new(total: u64, enabled: bool) -> Self {
-        Self {
-            total,
-            limit: total,
-            first: 0,
-            enabled,
-            terminal: std::io::stderr().is_terminal(),
-            started: Instant::now(),
-            last: Instant::now(),
-            last_decile: 0,
-        }
-    }
-
-    /// A run expected to end after `total` steps that may go on up to `limit` (a laboratory test
-    /// ends at failure, not at its step limit).
-    pub(crate) fn up_to(mut self, limit: u64) -> Self {
-        self.limit = limit.max(self.total);
-        self
-    }
-
-    /// A resumed run: its rate and ETA count from `step`.
-    pub(crate) fn starting_at(&mut self, step: u64) {
-        self.first = step;
-        self.last_decile = step * 10 / self.total.max(1);
-    }
-
-    pub(crate) fn update(&mut self, sim: &Simulation) {
-        if !self.enabled {
-            return;
-        }
-        let step = sim.clock().step;
-        if step > self.total && self.total < self.limit {
-            self.total = (2 * self.total).min(self.limit);
-            self.last_decile = step * 10 / self.total.max(1);
-        }
-        let decile = step * 10 / self.total.max(1);
-        let due = if self.terminal {
-            self.last.elapsed() > Duration::from_millis(500)
-        } else {
-            decile > self.last_decile
-        };
-        if !due {
-            return;
-        }
-        self.last = Instant::now();
-        self.last_decile = decile;
-        let elapsed = self.started.elapsed().as_secs_f64();
-        let rate = (step - self.first) as f64 / elapsed.max(1e-9);
-        let eta = (self.total.saturating_sub(step)) as f64 / rate.max(1e-9);
-        let frac = step as f64 / self.total.max(1) as f64;
-        let filled = (frac * 30.0) as usize;
-        let line = format!(
-            "[{}{}] {:5.1}%  step {}/{}  t = {:.3e} s  {:.2} M particle-steps/s  ETA {:.0} s  broken bonds {}",
-            "#".repeat(filled),
-            " ".repeat(30 - filled.min(30)),
-            100.0 * frac,
-            step,
-            self.total,
-            sim.clock().time,
-            rate * sim.particles().len() as f64 / 1e6,
-            eta,
-            sim.bonds().broken_count(),
-        );
-        if self.terminal {
-            eprint!("\r{line}");
-        } else {
-            eprintln!("{line}");
-        }
-    }
-
-    pub(crate) fn finish(&self) {
-        if self.enabled && self.terminal {
-            eprintln!();
-        }
-    }
 }

@@ -10,9 +10,9 @@ use base64::Engine as _;
 use plotters::prelude::*;
 use serde_json::Value;
 
-use crate::output::write_atomic;
-use crate::plot::{png_of, svg_of, LinePlot, Series};
-use crate::run::AppError;
+use crate::error::AppError;
+use crate::files::write_atomic;
+use crate::view::plot::{png_of, svg_of, LinePlot, Series};
 
 const BLUE: [u8; 3] = [31, 119, 180];
 const RED: [u8; 3] = [214, 39, 40];
@@ -648,40 +648,44 @@ fn wear_map(name: &str, c: &Columns) -> String {
         (lo - pad)..(hi + pad)
     };
     let names = ["x", "y", "z"];
-    svg_of(crate::plot::WIDTH, crate::plot::HEIGHT, |area| {
-        let drawn = (|| -> Result<(), DrawingAreaErrorKind<_>> {
-            area.fill(&WHITE)?;
-            let mut chart = ChartBuilder::on(&area)
-                .caption(
-                    format!("tool {name}: wear depth, deepest {:.3} mm", deepest * 1e3),
-                    ("sans-serif", 20),
-                )
-                .margin(12)
-                .x_label_area_size(60)
-                .y_label_area_size(90)
-                .build_cartesian_2d(bounds(0), bounds(1))?;
-            chart
-                .configure_mesh()
-                .x_desc(format!("{} (mm, body frame)", names[u]))
-                .y_desc(format!("{} (mm)", names[v]))
-                .label_style(("sans-serif", 15))
-                .axis_desc_style(("sans-serif", 17))
-                .light_line_style(WHITE)
-                .draw()?;
-            let mut sorted = pts.clone();
-            sorted.sort_by(|a, b| a.2.total_cmp(&b.2));
-            chart.draw_series(sorted.iter().map(|&(x, y, d)| {
-                let color = if d > 0.0 {
-                    ramp(d / deepest)
-                } else {
-                    RGBColor(210, 210, 210)
-                };
-                Circle::new((x, y), if d > 0.0 { 3 } else { 1 }, color.filled())
-            }))?;
-            area.present()
-        })();
-        drawn.unwrap_or_else(|e| panic!("drawing the wear map into memory failed: {e:?}"));
-    })
+    svg_of(
+        crate::view::plot::WIDTH,
+        crate::view::plot::HEIGHT,
+        |area| {
+            let drawn = (|| -> Result<(), DrawingAreaErrorKind<_>> {
+                area.fill(&WHITE)?;
+                let mut chart = ChartBuilder::on(&area)
+                    .caption(
+                        format!("tool {name}: wear depth, deepest {:.3} mm", deepest * 1e3),
+                        ("sans-serif", 20),
+                    )
+                    .margin(12)
+                    .x_label_area_size(60)
+                    .y_label_area_size(90)
+                    .build_cartesian_2d(bounds(0), bounds(1))?;
+                chart
+                    .configure_mesh()
+                    .x_desc(format!("{} (mm, body frame)", names[u]))
+                    .y_desc(format!("{} (mm)", names[v]))
+                    .label_style(("sans-serif", 15))
+                    .axis_desc_style(("sans-serif", 17))
+                    .light_line_style(WHITE)
+                    .draw()?;
+                let mut sorted = pts.clone();
+                sorted.sort_by(|a, b| a.2.total_cmp(&b.2));
+                chart.draw_series(sorted.iter().map(|&(x, y, d)| {
+                    let color = if d > 0.0 {
+                        ramp(d / deepest)
+                    } else {
+                        RGBColor(210, 210, 210)
+                    };
+                    Circle::new((x, y), if d > 0.0 { 3 } else { 1 }, color.filled())
+                }))?;
+                area.present()
+            })();
+            drawn.unwrap_or_else(|e| panic!("drawing the wear map into memory failed: {e:?}"));
+        },
+    )
 }
 
 /// The rock at the end as a PNG: particles as discs (3D: spheres seen along z, far ones first),

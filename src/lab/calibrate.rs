@@ -19,12 +19,12 @@ use serde::{Deserialize, Serialize};
 use rockcut_systems::packing::{PackingKind, PackingStats};
 use rockcut_systems::params::Dimension;
 
+use crate::error::AppError;
+use crate::lab::series::{run_lab_series, LabSeries, Scatter};
 use crate::lab::{run_lab, LabOptions, LabTest};
-use crate::lab_series::{run_lab_series, LabSeries, Scatter};
-use crate::material_file::{radius_range, MacroProperties, MaterialFile, RockMaterial};
-use crate::plot::{LinePlot, Series};
-use crate::run::AppError;
+use crate::scene::material_file::{radius_range, MacroProperties, MaterialFile, RockMaterial};
 use crate::scene::{NonNegative, PackingSpec, Positive};
+use crate::view::plot::{LinePlot, Series};
 
 /// Mean radius r̄ of a packing (m).
 pub fn mean_radius(packing: &PackingKind) -> f64 {
@@ -209,8 +209,8 @@ impl Relationships {
     /// runs.
     pub fn shipped(dim: Dimension) -> Self {
         let text = match dim {
-            Dimension::D2 => include_str!("../assets/relationships_2d.json"),
-            Dimension::D3 => include_str!("../assets/relationships_3d.json"),
+            Dimension::D2 => include_str!("../../assets/relationships_2d.json"),
+            Dimension::D3 => include_str!("../../assets/relationships_3d.json"),
         };
         serde_json::from_str(text).expect("the shipped relationships tables parse")
     }
@@ -946,7 +946,7 @@ pub fn default_base(
     RockMaterial {
         name: "calibrated".into(),
         dimension: dim,
-        micro: crate::material_file::micro(2650.0, 1.0, 0.0, 1.0, 1.0, 0.5),
+        micro: crate::scene::material_file::micro(2650.0, 1.0, 0.0, 1.0, 1.0, 0.5),
         packing: crate::scene::PackingSpec(PackingKind::Random {
             r_min,
             r_max,
@@ -955,7 +955,7 @@ pub fn default_base(
         }),
         bond_gap: NonNegative(bond_gap),
         damping: crate::scene::default_damping(),
-        lab: crate::material_file::LabSpec {
+        lab: crate::scene::material_file::LabSpec {
             ucs_width: width,
             brazilian_diameter: diameter,
             specimens: 3,
@@ -975,11 +975,11 @@ pub fn write_table(table: &Relationships, path: &Path) -> Result<(), AppError> {
         std::fs::create_dir_all(dir).map_err(|e| fail(dir, e))?;
     }
     let json = serde_json::to_string_pretty(table).expect("table serialises");
-    crate::output::write_atomic(path, json.as_bytes()).map_err(|e| fail(path, e))?;
+    crate::files::write_atomic(path, json.as_bytes()).map_err(|e| fail(path, e))?;
     let stem = path.with_extension("");
     for (plot, suffix) in table.plots().iter().zip(["elastic", "strength"]) {
         let png = std::path::PathBuf::from(format!("{}_{suffix}.png", stem.display()));
-        crate::output::write_atomic(&png, &plot.png()).map_err(|e| fail(&png, e))?;
+        crate::files::write_atomic(&png, &plot.png()).map_err(|e| fail(&png, e))?;
     }
     Ok(())
 }
@@ -1038,13 +1038,13 @@ pub fn write_calibration(
     for note in &calibration.notes {
         header.push_str(&format!("\nnote: {note}"));
     }
-    let text = crate::material_file::to_ron(material, &header);
+    let text = crate::scene::material_file::to_ron(material, &header);
     MaterialFile::parse(path, text.clone())
         .map_err(|e| AppError(format!("the calibrated material does not read back: {e}")))?;
-    crate::output::write_atomic(path, text.as_bytes()).map_err(|e| fail(path, e))?;
+    crate::files::write_atomic(path, text.as_bytes()).map_err(|e| fail(path, e))?;
     let report = std::path::PathBuf::from(format!("{}.calibration.json", path.display()));
     let json = serde_json::to_string_pretty(calibration).expect("calibration serialises");
-    crate::output::write_atomic(&report, json.as_bytes()).map_err(|e| fail(&report, e))
+    crate::files::write_atomic(&report, json.as_bytes()).map_err(|e| fail(&report, e))
 }
 
 /// `material` carried over to packings of radii `r_min..r_max` by the similarity rule of this

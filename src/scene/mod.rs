@@ -1,7 +1,17 @@
 //! Scene files (RON): the schema, its checks, and errors that name the file, the place and the
 //! fix. Field-by-field documentation with units is in `scenes/README.md`.
 
-use crate::scene_edit::Setting;
+pub mod checks;
+pub mod edit;
+pub mod element_tools;
+pub mod heat_section;
+pub mod material_file;
+pub mod mesh_io;
+pub mod setup;
+pub mod tool_shapes;
+pub mod wear_section;
+
+use crate::scene::edit::Setting;
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -110,10 +120,10 @@ pub struct Scene {
     pub output: OutputSpec,
     /// The thermal model (absent: off); see `heat_section`.
     #[serde(default)]
-    pub heat: Option<crate::heat_section::HeatSection>,
+    pub heat: Option<crate::scene::heat_section::HeatSection>,
     /// Tool wear and reshaping (absent: off); see `wear_section`.
     #[serde(default)]
-    pub wear: Option<crate::wear_section::WearSection>,
+    pub wear: Option<crate::scene::wear_section::WearSection>,
     /// Measured values to compare the run with (a rig test, the paper), shown beside the
     /// report's figures; absent: none.
     #[serde(default)]
@@ -158,7 +168,7 @@ pub struct MaterialSpec {
     pub friction: NonNegative,
     /// Thermal properties, needed when the scene has a `heat` section.
     #[serde(default)]
-    pub thermal: Option<crate::heat_section::RockThermalSpec>,
+    pub thermal: Option<crate::scene::heat_section::RockThermalSpec>,
 }
 
 impl MaterialSpec {
@@ -373,7 +383,7 @@ pub struct ToolSpec {
     /// 2D: the tool made of discrete elements filling its section (absent: its surface); see
     /// `element_tools`.
     #[serde(default)]
-    pub elements: Option<crate::element_tools::ElementsSpec>,
+    pub elements: Option<crate::scene::element_tools::ElementsSpec>,
 }
 
 #[derive(Clone, Copy, Debug, Deserialize)]
@@ -571,12 +581,13 @@ impl SceneFile {
     /// Reads a scene file with `settings` applied to its text (`rockcut run --set`).
     pub fn load_with(path: &Path, settings: &[Setting]) -> Result<Self, SceneError> {
         let text = read_text(path, "scene file")?;
-        let text = crate::scene_edit::apply_all(&text, settings).map_err(|message| SceneError {
-            file: path.to_owned(),
-            line: 0,
-            column: 0,
-            message,
-        })?;
+        let text =
+            crate::scene::edit::apply_all(&text, settings).map_err(|message| SceneError {
+                file: path.to_owned(),
+                line: 0,
+                column: 0,
+                message,
+            })?;
         Self::parse(path, text)
     }
 
@@ -590,10 +601,10 @@ impl SceneFile {
         };
         file.include_material_files()?;
         file.check_references()?;
-        crate::scene_checks::check_values(&file)?;
-        crate::heat_section::check(&file)?;
-        crate::wear_section::check(&file)?;
-        crate::element_tools::check(&file)?;
+        crate::scene::checks::check_values(&file)?;
+        crate::scene::heat_section::check(&file)?;
+        crate::scene::wear_section::check(&file)?;
+        crate::scene::element_tools::check(&file)?;
         Ok(file)
     }
 
@@ -619,7 +630,7 @@ impl SceneFile {
                 )));
             }
             let path = dir.join(&relative);
-            let material = crate::material_file::MaterialFile::load(&path)
+            let material = crate::scene::material_file::MaterialFile::load(&path)
                 .map_err(|e| at(format!("material \"{name}\" from {relative}: {e}")))?;
             if material.material.dimension != self.scene.dimension {
                 return Err(at(format!(
@@ -636,7 +647,7 @@ impl SceneFile {
                 if sp.material != name {
                     continue;
                 }
-                let (a, b) = crate::material_file::radius_range(&sp.packing.0);
+                let (a, b) = crate::scene::material_file::radius_range(&sp.packing.0);
                 if (a / r_min - 1.0).abs() > 0.1 || (b / r_max - 1.0).abs() > 0.1 {
                     self.warnings.push(format!(
                         "specimen {k} packs radii {a:e}–{b:e} m, but material \"{name}\" ({relative}) holds for {r_min:e}–{r_max:e} m; scale its parameters (scenes/materials/README.md) or recalibrate with `rockcut calibrate --radii {a:e}..{b:e}`"
@@ -918,7 +929,9 @@ fn with_hint(code: &ron::Error) -> String {
     if message.contains("Unexpected missing field") || message.contains("missing field") {
         format!("{message}; add the field (scenes/README.md lists every field with its unit)")
     } else if message.contains("Unexpected field") || message.contains("unknown field") {
-        format!("{message}; remove it or correct its spelling (scenes/README.md lists the fields)")
+        format!(
+            "{message}; remove it or correct its spelling, or close the value before it (a missing parenthesis puts the next field inside it; scenes/README.md lists the fields)"
+        )
     } else {
         message.to_owned()
     }

@@ -47,7 +47,7 @@ pub struct ToolMaterial {
     pub specific_heat_j_per_kg_k: Positive,
     /// Archard wear data, needed when the scene has a `wear` section.
     #[serde(default)]
-    pub wear: Option<crate::wear_section::WearData>,
+    pub wear: Option<crate::scene::wear_section::WearData>,
 }
 
 impl ToolMaterial {
@@ -265,7 +265,7 @@ pub fn heat_plugin(file: &SceneFile, sim: &Simulation) -> Result<Option<HeatPlug
             None => None,
         };
         // A tool of elements conducts through its elements: its nodes are their centres.
-        let spacing = crate::element_tools::diameter(file, &tool.name)
+        let spacing = crate::scene::element_tools::diameter(file, &tool.name)
             .unwrap_or_else(|| spec.node_spacing.map_or(2.0 * r_min, |s| s.0));
         let thermal = ToolThermal::build(facets, spacing, body, tip, heat.initial_c)
             .map_err(|e| at(format!("tool \"{}\": {e}", tool.name)))?;

@@ -1,0 +1,6 @@
+//! What people look at: the Rerun stream and recordings, the HTML report, plots.
+
+pub mod plot;
+pub mod recording;
+pub mod report;
+pub mod rerun_log;
