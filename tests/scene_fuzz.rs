@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
-use rockcut::scene::checks::estimate;
+use rockcut::scene::checks::specimen_estimate;
 use rockcut::scene::setup::prepare;
 use rockcut::scene::SceneFile;
 
@@ -149,7 +149,7 @@ fn read_and_prepare(path: &Path, text: String) -> Result<(), String> {
     let particles: f64 = s
         .specimens
         .iter()
-        .map(|sp| estimate(s.dimension, &sp.shape.0, &sp.packing.0).particles)
+        .map(|sp| specimen_estimate(s.dimension, &sp.shape.0, &sp.packing).particles)
         .sum();
     if particles <= PREPARE_UP_TO {
         prepare(&file).map_err(|e| e.to_string())?;

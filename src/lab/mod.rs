@@ -284,7 +284,7 @@ fn lab_scene(material: &RockMaterial, test: LabTest, spec: &Specimen) -> Scene {
         specimens: vec![SpecimenSpec {
             material: "rock".into(),
             shape: ShapeSpec(spec.region),
-            packing: material.packing,
+            packing: crate::scene::packing_file::SpecimenPacking::Packed(material.packing.0),
             bond_gap: Some(material.bond_gap),
         }],
         walls: vec![platen("bottom", 0.0, 1.0), platen("top", spec.height, -1.0)],

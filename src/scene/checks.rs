@@ -11,6 +11,7 @@ use rockcut_systems::tools::{signed_distance, Tool, ToolFacets};
 use rockcut_systems::walls::Wall;
 use rockcut_systems::AssemblySetup;
 
+use crate::scene::packing_file::SpecimenPacking;
 use crate::scene::{EndSpec, MotionSpec, SceneError, SceneFile, ToolShapeSpec};
 
 /// The most particles a scene may hold unless `ROCKCUT_MAX_PARTICLES` allows more.
@@ -75,6 +76,21 @@ pub fn estimate(dim: Dimension, region: &Region, packing: &PackingKind) -> Speci
     SpecimenEstimate {
         particles,
         bytes: particles * bytes_per_particle(dim),
+    }
+}
+
+/// The estimate of a specimen: a file's particles are counted.
+pub fn specimen_estimate(
+    dim: Dimension,
+    region: &Region,
+    packing: &SpecimenPacking,
+) -> SpecimenEstimate {
+    match packing {
+        SpecimenPacking::Packed(kind) => estimate(dim, region, kind),
+        SpecimenPacking::File { particles, .. } => SpecimenEstimate {
+            particles: particles.len() as f64,
+            bytes: particles.len() as f64 * bytes_per_particle(dim),
+        },
     }
 }
 
@@ -277,7 +293,7 @@ fn check_specimens(file: &SceneFile) -> Result<(), SceneError> {
         let (lo, hi) = region.bounds();
         finite("shape corner", lo).map_err(at)?;
         finite("shape corner", hi).map_err(at)?;
-        let (_, r_max) = crate::scene::material_file::radius_range(&sp.packing.0);
+        let (_, r_max) = sp.packing.radius_range();
         let smallest = smallest_extent(dim, region);
         if smallest < 2.0 * r_max {
             return Err(at(format!(
@@ -286,7 +302,7 @@ fn check_specimens(file: &SceneFile) -> Result<(), SceneError> {
                 2.0 * r_max
             )));
         }
-        let estimate = estimate(dim, region, &sp.packing.0);
+        let estimate = specimen_estimate(dim, region, &sp.packing);
         if estimate.particles < 10.0 {
             return Err(at(format!(
                 "its shape holds about {:.0} particles, too few for a rock; use smaller radii or \

@@ -7,6 +7,7 @@ pub mod element_tools;
 pub mod heat_section;
 pub mod material_file;
 pub mod mesh_io;
+pub mod packing_file;
 pub mod setup;
 pub mod tool_shapes;
 pub mod wear_section;
@@ -215,7 +216,7 @@ pub struct SpecimenSpec {
     /// Name of an entry of `materials`.
     pub material: String,
     pub shape: ShapeSpec,
-    pub packing: PackingSpec,
+    pub packing: packing_file::SpecimenPacking,
     /// Bond gap tolerance: pairs whose surface gap is at most this fraction of their mean
     /// radius are bonded. Unset: the material file's (its micro parameters hold for it), else
     /// [`default_bond_gap`].
@@ -318,7 +319,22 @@ impl TryFrom<RawPacking> for PackingSpec {
                 r_max,
                 seed,
                 solid_fraction,
-            } => {
+            } => Self::random(r_min, r_max, seed, solid_fraction)?,
+            RawPacking::Regular { radius } => PackingKind::Regular { radius: radius.0 },
+        }))
+    }
+}
+
+impl PackingSpec {
+    /// A random packing of radii in [r_min, r_max], checked.
+    pub fn random(
+        r_min: Positive,
+        r_max: Positive,
+        seed: u64,
+        solid_fraction: Option<Fraction>,
+    ) -> Result<PackingKind, String> {
+        {
+            {
                 if r_min.0 > r_max.0 {
                     return Err(format!(
                         "r_min = {} m is larger than r_max = {} m; swap them",
@@ -334,15 +350,14 @@ impl TryFrom<RawPacking> for PackingSpec {
                         r_max.0 / r_min.0
                     ));
                 }
-                PackingKind::Random {
+                Ok(PackingKind::Random {
                     r_min: r_min.0,
                     r_max: r_max.0,
                     seed,
                     solid_fraction: solid_fraction.map(|f| f.0),
-                }
+                })
             }
-            RawPacking::Regular { radius } => PackingKind::Regular { radius: radius.0 },
-        }))
+        }
     }
 }
 
@@ -600,6 +615,7 @@ impl SceneFile {
             warnings: Vec::new(),
         };
         file.include_material_files()?;
+        file.read_packing_files()?;
         file.check_references()?;
         crate::scene::checks::check_values(&file)?;
         crate::scene::heat_section::check(&file)?;
@@ -611,6 +627,28 @@ impl SceneFile {
     /// An error at the `occurrence`-th (0-based) appearance of field `key` in the file.
     pub fn error_at(&self, key: &str, occurrence: usize, message: String) -> SceneError {
         error_at(&self.path, &self.text, key, occurrence, message)
+    }
+
+    /// Reads the particles of every specimen packed from a file (relative to the scene's folder).
+    fn read_packing_files(&mut self) -> Result<(), SceneError> {
+        let dir = self.path.parent().unwrap_or(Path::new(".")).to_owned();
+        let dim = self.scene.dimension;
+        let limit = crate::scene::checks::max_particles();
+        for k in 0..self.scene.specimens.len() {
+            let region = self.scene.specimens[k].shape.0;
+            if let packing_file::SpecimenPacking::File { path, particles } =
+                &mut self.scene.specimens[k].packing
+            {
+                let read = packing_file::read_particles(&dir.join(&*path), dim, &region, limit);
+                match read {
+                    Ok(p) => *particles = p,
+                    Err(message) => {
+                        return Err(error_at(&self.path, &self.text, "File", 0, message))
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Reads every `material_files` entry into `materials`, checking that it fits the scene.
@@ -647,7 +685,7 @@ impl SceneFile {
                 if sp.material != name {
                     continue;
                 }
-                let (a, b) = crate::scene::material_file::radius_range(&sp.packing.0);
+                let (a, b) = sp.packing.radius_range();
                 if (a / r_min - 1.0).abs() > 0.1 || (b / r_max - 1.0).abs() > 0.1 {
                     self.warnings.push(format!(
                         "specimen {k} packs radii {a:e}–{b:e} m, but material \"{name}\" ({relative}) holds for {r_min:e}–{r_max:e} m; scale its parameters (scenes/materials/README.md) or recalibrate with `rockcut calibrate --radii {a:e}..{b:e}`"

@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 
-use rockcut_systems::packing::{pack, PackingStats};
+use rockcut_systems::packing::{measure, pack, Packing, PackingStats};
 use rockcut_systems::params::{ContactLaw, Materials};
 use rockcut_systems::particles::Particles;
 use rockcut_systems::simulation::bond_range;
@@ -12,6 +12,7 @@ use rockcut_systems::{bonds::Bonds, AssemblySetup, Simulation};
 use crate::scene::element_tools::element_physics;
 use crate::scene::heat_section::heat_plugin;
 use crate::scene::mesh_io;
+use crate::scene::packing_file::SpecimenPacking;
 use crate::scene::tool_shapes::{Disc, Pick};
 use crate::scene::wear_section::wear_plugin;
 use crate::scene::{DtSpec, EndSpec, MotionSpec, SceneError, SceneFile, ToolShapeSpec, ToolSpec};
@@ -296,7 +297,18 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
     let mut ranges = Vec::new();
     let mut packings = Vec::new();
     for (k, sp) in scene.specimens.iter().enumerate() {
-        let packing = pack(dim, &sp.shape.0, &sp.packing.0, sp.bond_gap());
+        let packing = match &sp.packing {
+            SpecimenPacking::Packed(kind) => pack(dim, &sp.shape.0, kind, sp.bond_gap()),
+            SpecimenPacking::File { particles, .. } => {
+                let (positions, radii): (Vec<DVec3>, Vec<f64>) = particles.iter().copied().unzip();
+                let stats = measure(dim, &sp.shape.0, &positions, &radii, sp.bond_gap(), 0);
+                Packing {
+                    positions,
+                    radii,
+                    stats,
+                }
+            }
+        };
         if packing.positions.is_empty() {
             return Err(file.error_at(
                 "packing",
