@@ -54,7 +54,7 @@ enum Command {
         #[arg(long)]
         steps: Option<u64>,
         /// Worker threads [default: all cores].
-        #[arg(long)]
+        #[arg(long, value_parser = at_least_one)]
         threads: Option<usize>,
         /// off, save (recording.rrd in the output folder), or connect[=URL] to a running viewer.
         #[arg(long, default_value = "off")]
@@ -80,7 +80,7 @@ enum Command {
     Resume {
         run_dir: PathBuf,
         /// Worker threads [default: all cores]; the result does not depend on them.
-        #[arg(long)]
+        #[arg(long, value_parser = at_least_one)]
         threads: Option<usize>,
         /// No progress line.
         #[arg(long)]
@@ -126,7 +126,7 @@ enum Command {
         /// off, save (recording.rrd in the output folder), or connect[=URL].
         #[arg(long, default_value = "off")]
         rerun: String,
-        #[arg(long)]
+        #[arg(long, value_parser = at_least_one)]
         threads: Option<usize>,
         #[arg(long)]
         quiet: bool,
@@ -144,7 +144,7 @@ enum Command {
         /// Rt/Rn values of the strength sweep [default: 0.25,0.5,1,2,4,8].
         #[arg(long, value_delimiter = ',')]
         rt_over_rn: Option<Vec<f64>>,
-        #[arg(long)]
+        #[arg(long, value_parser = at_least_one)]
         threads: Option<usize>,
     },
     /// Find kn, kt, Rn, Rt that give target E, ν, σc, σt for a radius range, and write them as a
@@ -197,7 +197,7 @@ enum Command {
         /// lab.specimens [default without --base: 3].
         #[arg(long)]
         specimens: Option<usize>,
-        #[arg(long)]
+        #[arg(long, value_parser = at_least_one)]
         threads: Option<usize>,
     },
     /// Write the standard pick and disc meshes (STL, OBJ) into a folder.
@@ -248,7 +248,7 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         jobs: usize,
         /// Worker threads of each case [default: the cores shared among the jobs].
-        #[arg(long)]
+        #[arg(long, value_parser = at_least_one)]
         threads: Option<usize>,
         /// Study folder [default: runs/<scene name>_study].
         #[arg(long)]
@@ -322,12 +322,17 @@ fn parse_rerun(arg: &str) -> Result<RerunMode, AppError> {
     }
 }
 
+/// A count of at least 1 (`--threads`).
+fn at_least_one(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("\"{text}\": give a whole number of at least 1")),
+    }
+}
+
 fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, AppError> {
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
-        if n == 0 {
-            return Err(AppError("--threads must be at least 1".into()));
-        }
         builder = builder.num_threads(n);
     }
     builder

@@ -1,34 +1,47 @@
-//! The progress line of long runs (`run`, `resume`, `lab`).
+//! The progress line of long runs (`run`, `resume`, `lab`): an indicatif bar on a terminal, a
+//! line every 10 % in a log.
 
 use std::io::IsTerminal;
-use std::time::{Duration, Instant};
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use rockcut_systems::Simulation;
 
-/// A progress line with ETA and throughput, redrawn at most twice a second on a terminal and
-/// printed every 10 % otherwise.
+/// Steps done of those expected, with the simulated time, the throughput, the ETA and the broken
+/// bonds.
 pub struct Progress {
     total: u64,
     /// The most steps there may be: `total` grows towards it when the run goes past it.
     limit: u64,
     first: u64,
-    enabled: bool,
-    terminal: bool,
+    /// The bar on a terminal; `None` in a log or when disabled.
+    bar: Option<ProgressBar>,
+    /// Whether to print a line every 10 % (a log).
+    lines: bool,
     started: Instant,
-    last: Instant,
     last_decile: u64,
 }
 
 impl Progress {
     pub fn new(total: u64, enabled: bool) -> Self {
+        let terminal = std::io::stderr().is_terminal();
+        let bar = (enabled && terminal).then(|| {
+            let style = ProgressStyle::with_template(
+                "[{bar:30}] {percent:>3}%  step {pos}/{len}  {msg}  ETA {eta}",
+            )
+            .expect("a valid template")
+            .progress_chars("#> ");
+            ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr_with_hz(2))
+                .with_style(style)
+        });
         Self {
             total,
             limit: total,
             first: 0,
-            enabled,
-            terminal: std::io::stderr().is_terminal(),
+            bar,
+            lines: enabled && !terminal,
             started: Instant::now(),
-            last: Instant::now(),
             last_decile: 0,
         }
     }
@@ -44,55 +57,56 @@ impl Progress {
     pub fn starting_at(&mut self, step: u64) {
         self.first = step;
         self.last_decile = step * 10 / self.total.max(1);
+        if let Some(bar) = &self.bar {
+            bar.set_position(step);
+            bar.reset_eta();
+        }
     }
 
     pub fn update(&mut self, sim: &Simulation) {
-        if !self.enabled {
+        if self.bar.is_none() && !self.lines {
             return;
         }
         let step = sim.clock().step;
         if step > self.total && self.total < self.limit {
             self.total = (2 * self.total).min(self.limit);
-            self.last_decile = step * 10 / self.total.max(1);
+            if let Some(bar) = &self.bar {
+                bar.set_length(self.total);
+            }
         }
-        let decile = step * 10 / self.total.max(1);
-        let due = if self.terminal {
-            self.last.elapsed() > Duration::from_millis(500)
-        } else {
-            decile > self.last_decile
-        };
-        if !due {
-            return;
-        }
-        self.last = Instant::now();
-        self.last_decile = decile;
         let elapsed = self.started.elapsed().as_secs_f64();
         let rate = (step - self.first) as f64 / elapsed.max(1e-9);
-        let eta = (self.total.saturating_sub(step)) as f64 / rate.max(1e-9);
-        let frac = step as f64 / self.total.max(1) as f64;
-        let filled = (frac * 30.0) as usize;
-        let line = format!(
-            "[{}{}] {:5.1}%  step {}/{}  t = {:.3e} s  {:.2} M particle-steps/s  ETA {:.0} s  broken bonds {}",
-            "#".repeat(filled),
-            " ".repeat(30 - filled.min(30)),
-            100.0 * frac,
-            step,
-            self.total,
-            sim.clock().time,
-            rate * sim.particles().len() as f64 / 1e6,
-            eta,
-            sim.bonds().broken_count(),
-        );
-        if self.terminal {
-            eprint!("\r{line}");
-        } else {
-            eprintln!("{line}");
+        let facts = || {
+            format!(
+                "t = {:.3e} s  {:.2} M particle-steps/s  broken bonds {}",
+                sim.clock().time,
+                rate * sim.particles().len() as f64 / 1e6,
+                sim.bonds().broken_count()
+            )
+        };
+        if let Some(bar) = &self.bar {
+            bar.set_position(step);
+            if step.is_multiple_of(64) {
+                bar.set_message(facts());
+            }
+            return;
+        }
+        let decile = step * 10 / self.total.max(1);
+        if decile > self.last_decile {
+            self.last_decile = decile;
+            let eta = self.total.saturating_sub(step) as f64 / rate.max(1e-9);
+            eprintln!(
+                "{:5.1}%  step {step}/{}  {}  ETA {eta:.0} s",
+                100.0 * step as f64 / self.total.max(1) as f64,
+                self.total,
+                facts()
+            );
         }
     }
 
     pub fn finish(&self) {
-        if self.enabled && self.terminal {
-            eprintln!();
+        if let Some(bar) = &self.bar {
+            bar.finish();
         }
     }
 }
