@@ -43,253 +43,294 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Validate a scene and print what it holds, without running it.
-    Check { scene: PathBuf },
+    Check(CheckArgs),
     /// Run a scene and write summary.json, force CSVs and optionally a Rerun recording.
-    Run {
-        scene: PathBuf,
-        /// Output folder [default: runs/<scene name>].
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Number of steps, overriding the scene's end.
-        #[arg(long)]
-        steps: Option<u64>,
-        /// Worker threads [default: all cores].
-        #[arg(long, value_parser = at_least_one)]
-        threads: Option<usize>,
-        /// off, save (recording.rrd in the output folder), or connect[=URL] to a running viewer.
-        #[arg(long, default_value = "off")]
-        rerun: String,
-        /// No progress line.
-        #[arg(long)]
-        quiet: bool,
-        /// Change one value of the scene, PATH=VALUE (RON), e.g. tools.pick.friction=0.5 or
-        /// time.end=Seconds(0.002); repeatable. Lists step by index or by name (tools.pick).
-        #[arg(long = "set", value_name = "PATH=VALUE")]
-        settings: Vec<Setting>,
-        /// Save the complete state every T (5000steps, 90s, 10min, 2h of wall-clock time) as
-        /// checkpoint.rcp, so that `rockcut resume` continues a killed run; Ctrl-C always saves.
-        #[arg(long, value_name = "T")]
-        checkpoint_every: Option<CheckpointEvery>,
-        /// Write ParaView frames every N steps: vtk/*.vtu (particles), vtk/*.vtp (broken bonds,
-        /// tool surfaces) and run.pvd (the time series to open).
-        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
-        vtk: Option<u64>,
-    },
+    Run(RunArgs),
     /// Continue a run killed or stopped with Ctrl-C from its checkpoint.rcp, with the options it
     /// was started with; it ends as the uninterrupted run would have, bit for bit.
-    Resume {
-        run_dir: PathBuf,
-        /// Worker threads [default: all cores]; the result does not depend on them.
-        #[arg(long, value_parser = at_least_one)]
-        threads: Option<usize>,
-        /// No progress line.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Resume(ResumeArgs),
     /// A virtual laboratory test of a rock material file: E, ν and σc (ucs) or σt (brazilian),
     /// with summary.json, curve.csv and curve.png; or the effective thermal conductivity
     /// (conductivity), with summary.json, profile.csv and profile.png.
-    Lab {
-        #[arg(value_enum)]
-        test: LabKind,
-        material: PathBuf,
-        /// Output folder [default: runs/<material>_<test>].
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// conductivity: the rock's conductivity to calibrate the conductivity factor for,
-        /// k=VALUE in W/(m·K), e.g. k=2.5; the factor is verified by a second run.
-        #[arg(long)]
-        target: Option<String>,
-        /// conductivity with --target: write the material file with the factor found here (the
-        /// input file itself only when named).
-        #[arg(long)]
-        write: Option<PathBuf>,
-        /// Axial strain rate (1/s), overriding lab.strain_rate.
-        #[arg(long)]
-        strain_rate: Option<f64>,
-        /// Specimen width (UCS, conductivity) or diameter (Brazilian) in m, overriding the file's.
-        #[arg(long)]
-        size: Option<f64>,
-        /// Radius range r_min..r_max (m) of a random packing, overriding the file's.
-        #[arg(long)]
-        radii: Option<String>,
-        /// Packing seed, overriding the file's.
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Specimens (seeds s, s+1, …) whose mean and scatter are reported, overriding
-        /// lab.specimens.
-        #[arg(long)]
-        specimens: Option<usize>,
-        /// Bond gap tolerance (fraction of the pair's mean radius), overriding bond_gap.
-        #[arg(long)]
-        bond_gap: Option<f64>,
-        /// off, save (recording.rrd in the output folder), or connect[=URL].
-        #[arg(long, default_value = "off")]
-        rerun: String,
-        #[arg(long, value_parser = at_least_one)]
-        threads: Option<usize>,
-        #[arg(long)]
-        quiet: bool,
-    },
+    Lab(LabArgs),
     /// Tabulate the dimensionless relationships (E, ν against kt/kn; σc, σt against Rt/Rn) for a
     /// material file's packing, as JSON and PNG plots.
-    Sweep {
-        material: PathBuf,
-        /// Output JSON [default: assets/relationships_2d.json or _3d.json].
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// kt/kn values of the elastic sweep [default: 0.05,0.1,0.2,0.35,0.5,0.75,1,1.5].
-        #[arg(long, value_delimiter = ',')]
-        kt_over_kn: Option<Vec<f64>>,
-        /// Rt/Rn values of the strength sweep [default: 0.25,0.5,1,2,4,8].
-        #[arg(long, value_delimiter = ',')]
-        rt_over_rn: Option<Vec<f64>>,
-        #[arg(long, value_parser = at_least_one)]
-        threads: Option<usize>,
-    },
+    Sweep(SweepArgs),
     /// Find kn, kt, Rn, Rt that give target E, ν, σc, σt for a radius range, and write them as a
     /// material file.
-    Calibrate {
-        /// 2 or 3.
-        #[arg(long)]
-        dim: u8,
-        /// Radius range r_min..r_max (m).
-        #[arg(long)]
-        radii: String,
-        /// Targets, e.g. E=18.69GPa,nu=0.23,sigma_c=127.8MPa,sigma_t=12.3MPa.
-        #[arg(long)]
-        target: String,
-        /// Material file whose density, friction, damping, bond gap and laboratory specimens
-        /// are kept [default: density 2650 kg/m³, friction 0.5, the table's bond gap, three
-        /// specimens 48 (2D) or 24–29 (3D) mean radii wide].
-        #[arg(long)]
-        base: Option<PathBuf>,
-        /// Relationships table [default: assets/relationships_2d.json or _3d.json].
-        #[arg(long)]
-        table: Option<PathBuf>,
-        /// Material file to write [default: runs/calibrated_2d.ron or _3d.ron].
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Name of the material in the file [default: the file's stem].
-        #[arg(long)]
-        name: Option<String>,
-        /// Fix Rt/Rn instead of choosing it from the σc/σt relationship.
-        #[arg(long)]
-        rt_over_rn: Option<f64>,
-        /// Fix kt/kn instead of choosing it for the target ν (ν then follows and is reported):
-        /// for when ν and σc/σt cannot both be met and the strengths matter more.
-        #[arg(long)]
-        kt_over_kn: Option<f64>,
-        /// The strength to match when σc/σt is out of the packing's reach or Rt/Rn is fixed
-        /// (balanced: their geometric mean).
-        #[arg(long, value_enum, default_value = "tensile")]
-        priority: Priority,
-        /// Relative tolerance of every target.
-        #[arg(long, default_value_t = 0.03)]
-        tolerance: f64,
-        /// Verification runs at most.
-        #[arg(long, default_value_t = 8)]
-        iterations: usize,
-        /// Packing seed.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Specimens per test of each verification run (seeds s, s+1, …), overriding the base's
-        /// lab.specimens [default without --base: 3].
-        #[arg(long)]
-        specimens: Option<usize>,
-        #[arg(long, value_parser = at_least_one)]
-        threads: Option<usize>,
-    },
+    Calibrate(CalibrateArgs),
     /// Write the standard pick and disc meshes (STL, OBJ) into a folder.
-    Assets {
-        #[arg(long, default_value = "assets")]
-        out: PathBuf,
-    },
+    Assets(AssetsArgs),
     /// Summarise a saved Rerun recording: entities, rows, timelines, particles in the last frame.
-    Inspect { recording: PathBuf },
-    /// Measure particle-steps per second of bonded blocks under compression, and packing time.
+    Inspect(InspectArgs),
     /// Carry a rock material file over to another radius range of the same ratio r_max/r_min
     /// by the similarity rule (2D: Rn, Rt ∝ r̄; 3D: kn, kt ∝ r̄, Rn, Rt ∝ r̄²), its laboratory
     /// specimens scaled alike; check it with `rockcut lab`.
-    Scale {
-        material: PathBuf,
-        /// Radius range r_min..r_max (m).
-        #[arg(long)]
-        radii: String,
-        /// Material file to write.
-        #[arg(long)]
-        out: PathBuf,
-        /// Name of the material in the file [default: the file's stem].
-        #[arg(long)]
-        name: Option<String>,
-    },
+    Scale(ScaleArgs),
     /// Write one self-contained HTML report of a run folder (RUN_DIR/report.html): forces,
     /// temperatures, wear, fragments, specific energy, a still of the rock and the run facts,
     /// beside the scene's reference values.
-    Report {
-        run_dir: PathBuf,
-        /// Report file [default: RUN_DIR/report.html].
-        #[arg(long)]
-        out: Option<PathBuf>,
-    },
+    Report(ReportArgs),
     /// A parameter study: every combination of the varied values runs as its own case folder
     /// (at most --jobs at once); then study.csv and plots of mean and peak cutting force,
     /// specific energy, peak tool temperature and worn volume against the values. Finished
     /// cases are skipped when run again.
-    Study {
-        /// The scene whose values are varied.
-        #[arg(required_unless_present = "collect")]
-        scene: Option<PathBuf>,
-        /// FIELD=V1,V2,… (RON values, as `run --set`), e.g. tools.pick.friction=0.3,0.4,0.5;
-        /// repeatable: the cases are all combinations.
-        #[arg(long = "vary", value_name = "FIELD=V1,V2,…")]
-        varies: Vec<Vary>,
-        /// Cases run at once.
-        #[arg(long, default_value_t = 1)]
-        jobs: usize,
-        /// Worker threads of each case [default: the cores shared among the jobs].
-        #[arg(long, value_parser = at_least_one)]
-        threads: Option<usize>,
-        /// Study folder [default: runs/<scene name>_study].
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Write the case folders, cases.txt and study.sbatch (a Slurm job array, one case per
-        /// task) instead of running; collect afterwards with --collect.
-        #[arg(long)]
-        emit_slurm: bool,
-        /// Build study.csv and the plots from the case folders of a study folder, run here or
-        /// on a cluster.
-        #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "varies", "emit_slurm"])]
-        collect: Option<PathBuf>,
-    },
-    Bench {
-        /// Print the step rows as JSON.
-        #[arg(long)]
-        json: bool,
-        /// Particle counts of the blocks to measure.
-        #[arg(long, value_delimiter = ',', default_value = "10000,100000")]
-        sizes: Vec<usize>,
-        /// Time no block, only the scenes.
-        #[arg(long)]
-        no_blocks: bool,
-        /// Thread counts to measure.
-        #[arg(long, value_delimiter = ',', default_value = "1,2")]
-        threads: Vec<usize>,
-        /// Bond gaps of the block (surface gap bonded, in mean radii; the shipped sandstones
-        /// bond at 1.0).
-        #[arg(long, value_delimiter = ',', default_value = "0.05,1.0")]
-        gaps: Vec<f64>,
-        /// Cutting scenes to time: `quick` (the shipped cutting scenes at test scale), `full`
-        /// (the paper's four at full scale: minutes of packing), `none`, or scene files.
-        #[arg(long, value_delimiter = ',', default_value = "quick")]
-        scenes: Vec<String>,
-        /// Steps timed per scene, once its tool touches the rock.
-        #[arg(long, default_value_t = 200)]
-        scene_steps: usize,
-        /// Also measure the cost of a tool, of heat and of Rerun logging on the block.
-        #[arg(long)]
-        overheads: bool,
-    },
+    Study(StudyArgs),
+    /// Measure particle-steps per second of bonded blocks and of the shipped cutting scenes,
+    /// and packing time (docs/performance.md).
+    Bench(BenchArgs),
+}
+
+#[derive(clap::Args)]
+struct CheckArgs {
+    scene: PathBuf,
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    scene: PathBuf,
+    /// Output folder [default: runs/<scene name>].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Number of steps, overriding the scene's end.
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Worker threads [default: all cores].
+    #[arg(long, value_parser = at_least_one)]
+    threads: Option<usize>,
+    /// off, save (recording.rrd in the output folder), or connect[=URL] to a running viewer.
+    #[arg(long, default_value = "off")]
+    rerun: String,
+    /// No progress line.
+    #[arg(long)]
+    quiet: bool,
+    /// Change one value of the scene, PATH=VALUE (RON), e.g. tools.pick.friction=0.5 or
+    /// time.end=Seconds(0.002); repeatable. Lists step by index or by name (tools.pick).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    settings: Vec<Setting>,
+    /// Save the complete state every T (5000steps, 90s, 10min, 2h of wall-clock time) as
+    /// checkpoint.rcp, so that `rockcut resume` continues a killed run; Ctrl-C always saves.
+    #[arg(long, value_name = "T")]
+    checkpoint_every: Option<CheckpointEvery>,
+    /// Write ParaView frames every N steps: vtk/*.vtu (particles), vtk/*.vtp (broken bonds,
+    /// tool surfaces) and run.pvd (the time series to open).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    vtk: Option<u64>,
+}
+
+#[derive(clap::Args)]
+struct ResumeArgs {
+    run_dir: PathBuf,
+    /// Worker threads [default: all cores]; the result does not depend on them.
+    #[arg(long, value_parser = at_least_one)]
+    threads: Option<usize>,
+    /// No progress line.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct LabArgs {
+    #[arg(value_enum)]
+    test: LabKind,
+    material: PathBuf,
+    /// Output folder [default: runs/<material>_<test>].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// conductivity: the rock's conductivity to calibrate the conductivity factor for,
+    /// k=VALUE in W/(m·K), e.g. k=2.5; the factor is verified by a second run.
+    #[arg(long)]
+    target: Option<String>,
+    /// conductivity with --target: write the material file with the factor found here (the
+    /// input file itself only when named).
+    #[arg(long)]
+    write: Option<PathBuf>,
+    /// Axial strain rate (1/s), overriding lab.strain_rate.
+    #[arg(long)]
+    strain_rate: Option<f64>,
+    /// Specimen width (UCS, conductivity) or diameter (Brazilian) in m, overriding the file's.
+    #[arg(long)]
+    size: Option<f64>,
+    /// Radius range r_min..r_max (m) of a random packing, overriding the file's.
+    #[arg(long)]
+    radii: Option<String>,
+    /// Packing seed, overriding the file's.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Specimens (seeds s, s+1, …) whose mean and scatter are reported, overriding
+    /// lab.specimens.
+    #[arg(long)]
+    specimens: Option<usize>,
+    /// Bond gap tolerance (fraction of the pair's mean radius), overriding bond_gap.
+    #[arg(long)]
+    bond_gap: Option<f64>,
+    /// off, save (recording.rrd in the output folder), or connect[=URL].
+    #[arg(long, default_value = "off")]
+    rerun: String,
+    #[arg(long, value_parser = at_least_one)]
+    threads: Option<usize>,
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct SweepArgs {
+    material: PathBuf,
+    /// Output JSON [default: assets/relationships_2d.json or _3d.json].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// kt/kn values of the elastic sweep [default: 0.05,0.1,0.2,0.35,0.5,0.75,1,1.5].
+    #[arg(long, value_delimiter = ',')]
+    kt_over_kn: Option<Vec<f64>>,
+    /// Rt/Rn values of the strength sweep [default: 0.25,0.5,1,2,4,8].
+    #[arg(long, value_delimiter = ',')]
+    rt_over_rn: Option<Vec<f64>>,
+    #[arg(long, value_parser = at_least_one)]
+    threads: Option<usize>,
+}
+
+#[derive(clap::Args)]
+struct CalibrateArgs {
+    /// 2 or 3.
+    #[arg(long)]
+    dim: u8,
+    /// Radius range r_min..r_max (m).
+    #[arg(long)]
+    radii: String,
+    /// Targets, e.g. E=18.69GPa,nu=0.23,sigma_c=127.8MPa,sigma_t=12.3MPa.
+    #[arg(long)]
+    target: String,
+    /// Material file whose density, friction, damping, bond gap and laboratory specimens
+    /// are kept [default: density 2650 kg/m³, friction 0.5, the table's bond gap, three
+    /// specimens 48 (2D) or 24–29 (3D) mean radii wide].
+    #[arg(long)]
+    base: Option<PathBuf>,
+    /// Relationships table [default: assets/relationships_2d.json or _3d.json].
+    #[arg(long)]
+    table: Option<PathBuf>,
+    /// Material file to write [default: runs/calibrated_2d.ron or _3d.ron].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Name of the material in the file [default: the file's stem].
+    #[arg(long)]
+    name: Option<String>,
+    /// Fix Rt/Rn instead of choosing it from the σc/σt relationship.
+    #[arg(long)]
+    rt_over_rn: Option<f64>,
+    /// Fix kt/kn instead of choosing it for the target ν (ν then follows and is reported):
+    /// for when ν and σc/σt cannot both be met and the strengths matter more.
+    #[arg(long)]
+    kt_over_kn: Option<f64>,
+    /// The strength to match when σc/σt is out of the packing's reach or Rt/Rn is fixed
+    /// (balanced: their geometric mean).
+    #[arg(long, value_enum, default_value = "tensile")]
+    priority: Priority,
+    /// Relative tolerance of every target.
+    #[arg(long, default_value_t = 0.03)]
+    tolerance: f64,
+    /// Verification runs at most.
+    #[arg(long, default_value_t = 8)]
+    iterations: usize,
+    /// Packing seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Specimens per test of each verification run (seeds s, s+1, …), overriding the base's
+    /// lab.specimens [default without --base: 3].
+    #[arg(long)]
+    specimens: Option<usize>,
+    #[arg(long, value_parser = at_least_one)]
+    threads: Option<usize>,
+}
+
+#[derive(clap::Args)]
+struct AssetsArgs {
+    #[arg(long, default_value = "assets")]
+    out: PathBuf,
+}
+
+#[derive(clap::Args)]
+struct InspectArgs {
+    recording: PathBuf,
+}
+
+#[derive(clap::Args)]
+struct ScaleArgs {
+    material: PathBuf,
+    /// Radius range r_min..r_max (m).
+    #[arg(long)]
+    radii: String,
+    /// Material file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Name of the material in the file [default: the file's stem].
+    #[arg(long)]
+    name: Option<String>,
+}
+
+#[derive(clap::Args)]
+struct ReportArgs {
+    run_dir: PathBuf,
+    /// Report file [default: RUN_DIR/report.html].
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct StudyArgs {
+    /// The scene whose values are varied.
+    #[arg(required_unless_present = "collect")]
+    scene: Option<PathBuf>,
+    /// FIELD=V1,V2,… (RON values, as `run --set`), e.g. tools.pick.friction=0.3,0.4,0.5;
+    /// repeatable: the cases are all combinations.
+    #[arg(long = "vary", value_name = "FIELD=V1,V2,…")]
+    varies: Vec<Vary>,
+    /// Cases run at once.
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Worker threads of each case [default: the cores shared among the jobs].
+    #[arg(long, value_parser = at_least_one)]
+    threads: Option<usize>,
+    /// Study folder [default: runs/<scene name>_study].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write the case folders, cases.txt and study.sbatch (a Slurm job array, one case per
+    /// task) instead of running; collect afterwards with --collect.
+    #[arg(long)]
+    emit_slurm: bool,
+    /// Build study.csv and the plots from the case folders of a study folder, run here or
+    /// on a cluster.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "varies", "emit_slurm"])]
+    collect: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// Print the step rows as JSON.
+    #[arg(long)]
+    json: bool,
+    /// Particle counts of the blocks to measure.
+    #[arg(long, value_delimiter = ',', default_value = "10000,100000")]
+    sizes: Vec<usize>,
+    /// Time no block, only the scenes.
+    #[arg(long)]
+    no_blocks: bool,
+    /// Thread counts to measure.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    threads: Vec<usize>,
+    /// Bond gaps of the block (surface gap bonded, in mean radii; the shipped sandstones
+    /// bond at 1.0).
+    #[arg(long, value_delimiter = ',', default_value = "0.05,1.0")]
+    gaps: Vec<f64>,
+    /// Cutting scenes to time: `quick` (the shipped cutting scenes at test scale), `full`
+    /// (the paper's four at full scale: minutes of packing), `none`, or scene files.
+    #[arg(long, value_delimiter = ',', default_value = "quick")]
+    scenes: Vec<String>,
+    /// Steps timed per scene, once its tool touches the rock.
+    #[arg(long, default_value_t = 200)]
+    scene_steps: usize,
+    /// Also measure the cost of a tool, of heat and of Rerun logging on the block.
+    #[arg(long)]
+    overheads: bool,
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -412,388 +453,435 @@ fn report_run(out: &std::path::Path, summary: &RunSummary) {
     );
 }
 
+/// `rockcut check`.
+fn check_command(args: CheckArgs) -> Result<(), AppError> {
+    let CheckArgs { scene } = args;
+    check(&scene)
+}
+
+/// `rockcut run`.
+fn run_command(args: RunArgs, stop: &'static AtomicBool) -> Result<(), AppError> {
+    let RunArgs {
+        scene,
+        out,
+        steps,
+        threads,
+        rerun,
+        quiet,
+        settings,
+        checkpoint_every,
+        vtk,
+    } = args;
+    let mode = parse_rerun(&rerun)?;
+    let file = SceneFile::load_with(&scene, &settings)?;
+    for w in &file.warnings {
+        eprintln!("warning: {w}");
+    }
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&file.scene.name));
+    let opts = RunOptions {
+        out: out.clone(),
+        steps,
+        rerun: mode,
+        progress: !quiet,
+        checkpoint_every,
+        vtk_every: vtk,
+    };
+    let summary = thread_pool(threads)?.install(|| run_scene(&file, &opts, stop))?;
+    report_run(&out, &summary);
+    Ok(())
+}
+
+/// `rockcut resume`.
+fn resume_command(args: ResumeArgs, stop: &'static AtomicBool) -> Result<(), AppError> {
+    let ResumeArgs {
+        run_dir,
+        threads,
+        quiet,
+    } = args;
+    let summary = thread_pool(threads)?.install(|| resume_run(&run_dir, !quiet, stop))?;
+    report_run(&run_dir, &summary);
+    Ok(())
+}
+
+/// `rockcut lab`.
+fn lab_command(args: LabArgs, stop: &'static AtomicBool) -> Result<(), AppError> {
+    let LabArgs {
+        test,
+        material,
+        out,
+        target,
+        write,
+        strain_rate,
+        size,
+        radii,
+        seed,
+        specimens,
+        bond_gap,
+        rerun,
+        threads,
+        quiet,
+    } = args;
+    let mode = parse_rerun(&rerun)?;
+    let overrides = LabOverrides {
+        strain_rate,
+        size,
+        radii: radii.as_deref().map(parse_radii).transpose()?,
+        seed,
+        specimens,
+        bond_gap,
+    };
+    let test = match test {
+        LabKind::Ucs => LabTest::Ucs,
+        LabKind::Brazilian => LabTest::Brazilian,
+        LabKind::Conductivity => {
+            if !matches!(mode, RerunMode::Off) {
+                return Err(AppError(
+                    "--rerun: the conductivity test makes no recording; leave it out".into(),
+                ));
+            }
+            let command: Vec<String> = std::env::args().skip(1).collect();
+            let cmd = conductivity::ConductivityCommand {
+                material,
+                out,
+                target,
+                write,
+                overrides,
+                progress: !quiet,
+                command_line: format!("rockcut {}", command.join(" ")),
+            };
+            let outcome = thread_pool(threads)?
+                .install(|| conductivity::run_command(&cmd, &Default::default(), stop))?;
+            println!("{}", outcome.report);
+            println!("outputs in {}", outcome.out.display());
+            if outcome.calibration.as_ref().is_some_and(|c| !c.verified) {
+                eprintln!(
+                    "warning: the verification run is not within {:.0} % of the target",
+                    100.0 * conductivity::VERIFY_TOLERANCE
+                );
+            }
+            return Ok(());
+        }
+    };
+    if target.is_some() || write.is_some() {
+        return Err(AppError(
+                    "--target and --write belong to the conductivity test (rockcut lab conductivity FILE --target k=2.5); calibrate E, nu and the strengths with rockcut calibrate".into(),
+                ));
+    }
+    let mut file = MaterialFile::load(&material)?;
+    overrides.apply(&mut file.material, test)?;
+    let out = out.unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!(
+            "{}_{}",
+            file.material.name,
+            format!("{test:?}").to_lowercase()
+        ))
+    });
+    let opts = LabOptions {
+        rerun: mode,
+        recording: Some(out.join("recording.rrd")),
+        progress: !quiet,
+        ..LabOptions::default()
+    };
+    std::fs::create_dir_all(&out)
+        .map_err(|e| AppError(format!("{}: cannot create: {e}", out.display())))?;
+    let series = thread_pool(threads)?.install(|| run_lab_series(&file, test, &opts, stop))?;
+    series.write(&out)?;
+    println!("{}", series.report());
+    println!("outputs in {}", out.display());
+    Ok(())
+}
+
+/// `rockcut sweep`.
+fn sweep_command(args: SweepArgs, stop: &'static AtomicBool) -> Result<(), AppError> {
+    let SweepArgs {
+        material,
+        out,
+        kt_over_kn,
+        rt_over_rn,
+        threads,
+    } = args;
+    let file = MaterialFile::load(&material)?;
+    let mut plan = calibrate::SweepPlan::default();
+    for (given, into) in [
+        (kt_over_kn, &mut plan.kt_over_kn),
+        (rt_over_rn, &mut plan.rt_over_rn),
+    ] {
+        if let Some(values) = given {
+            let mut sorted = values.clone();
+            sorted.sort_by(f64::total_cmp);
+            if values.len() < 2
+                || sorted != values
+                || values.iter().any(|v| !(v.is_finite() && *v > 0.0))
+            {
+                return Err(AppError("--kt-over-kn and --rt-over-rn take at least two positive values in increasing order, e.g. 0.1,0.5,1".into()));
+            }
+            *into = values;
+        }
+    }
+    let dim = file.material.dimension;
+    let out = out.unwrap_or_else(|| default_table(dim));
+    // Ctrl-C ends the running lab test; the rows finished before it make the table.
+    let table = thread_pool(threads)?
+        .install(|| calibrate::sweep(&file.material, &plan, stop, |line| println!("{line}")))?;
+    calibrate::write_table(&table, &out)?;
+    println!("wrote {} and its plots", out.display());
+    Ok(())
+}
+
+/// `rockcut calibrate`.
+fn calibrate_command(args: CalibrateArgs, stop: &'static AtomicBool) -> Result<(), AppError> {
+    let CalibrateArgs {
+        dim,
+        radii,
+        target,
+        base,
+        table,
+        out,
+        name,
+        rt_over_rn,
+        kt_over_kn,
+        priority,
+        tolerance,
+        iterations,
+        seed,
+        specimens,
+        threads,
+    } = args;
+    let dim = match dim {
+        2 => Dimension::D2,
+        3 => Dimension::D3,
+        other => return Err(AppError(format!("--dim {other}: use 2 or 3"))),
+    };
+    let (r_min, r_max) = parse_radii(&radii)?;
+    let target = calibrate::parse_targets(&target)?;
+    // Without --table: the shipped table, from the source tree when run there (a sweep
+    // may have renewed it), else the copy built into the binary.
+    let table = match table {
+        Some(path) => calibrate::Relationships::load(&path)?,
+        None if default_table(dim).exists() => calibrate::Relationships::load(&default_table(dim))?,
+        None => calibrate::Relationships::shipped(dim),
+    };
+    let mut base = match &base {
+        Some(path) => {
+            let file = MaterialFile::load(path)?;
+            if file.material.dimension != dim {
+                return Err(AppError(format!(
+                    "{}: the base material is {:?} but --dim is {}",
+                    path.display(),
+                    file.material.dimension,
+                    if dim == Dimension::D2 { 2 } else { 3 }
+                )));
+            }
+            file.material
+        }
+        None => calibrate::default_base(dim, r_min, r_max, seed, table.bond_gap),
+    };
+    LabOverrides {
+        radii: Some((r_min, r_max)),
+        seed: Some(seed),
+        specimens,
+        ..Default::default()
+    }
+    .apply(&mut base, LabTest::Ucs)?;
+    let out = out.unwrap_or_else(|| {
+        PathBuf::from("runs").join(match dim {
+            Dimension::D2 => "calibrated_2d.ron",
+            Dimension::D3 => "calibrated_3d.ron",
+        })
+    });
+    base.name = name.unwrap_or_else(|| {
+        out.file_stem()
+            .map_or("calibrated".into(), |s| s.to_string_lossy().into_owned())
+    });
+    if !(tolerance > 0.0 && tolerance < 1.0) || iterations == 0 {
+        return Err(AppError(
+            "--tolerance must lie in (0, 1) and --iterations be at least 1".into(),
+        ));
+    }
+    for (flag, value, example) in [
+        ("--rt-over-rn", rt_over_rn, 4.0),
+        ("--kt-over-kn", kt_over_kn, 0.15),
+    ] {
+        if value.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
+            return Err(AppError(format!(
+                "{flag} {}: give a positive ratio, e.g. {flag} {example}",
+                value.unwrap_or_default()
+            )));
+        }
+    }
+    let request = calibrate::CalibrationRequest {
+        target,
+        rt_over_rn,
+        kt_over_kn,
+        priority: match priority {
+            Priority::Tensile => calibrate::StrengthPriority::Tensile,
+            Priority::Compressive => calibrate::StrengthPriority::Compressive,
+            Priority::Balanced => calibrate::StrengthPriority::Balanced,
+        },
+        tolerance,
+        max_iterations: iterations,
+    };
+    // Ctrl-C ends the running verification run; the best finished one is written.
+    let (material, report) = thread_pool(threads)?.install(|| {
+        calibrate::calibrate(&base, &table, &request, stop, |line| println!("{line}"))
+    })?;
+    let command: Vec<String> = std::env::args().skip(1).collect();
+    let command = format!("rockcut {}", command.join(" "));
+    calibrate::write_calibration(&material, &report, &out, &command)?;
+    println!("{}", calibrate::comparison(&report));
+    println!("wrote {}", out.display());
+    if !report.converged {
+        eprintln!(
+            "warning: not every target is within {:.0} %; see the notes above",
+            100.0 * tolerance
+        );
+    }
+    Ok(())
+}
+
+/// `rockcut assets`.
+fn assets_command(args: AssetsArgs) -> Result<(), AppError> {
+    let AssetsArgs { out } = args;
+    std::fs::create_dir_all(&out)
+        .map_err(|e| AppError(format!("{}: cannot create: {e}", out.display())))?;
+    for (name, bytes) in rockcut::scene::tool_shapes::standard_assets() {
+        let path = out.join(name);
+        rockcut::files::write_atomic(&path, &bytes)
+            .map_err(|e| AppError(format!("{}: cannot write: {e}", path.display())))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// `rockcut inspect`.
+fn inspect_command(args: InspectArgs) -> Result<(), AppError> {
+    let InspectArgs { recording } = args;
+    rockcut::view::recording::read_summary(&recording).map(|s| {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&s).expect("summary serialises")
+        );
+    })
+}
+
+/// `rockcut scale`.
+fn scale_command(args: ScaleArgs) -> Result<(), AppError> {
+    let ScaleArgs {
+        material,
+        radii,
+        out,
+        name,
+    } = args;
+    let file = MaterialFile::load(&material)?;
+    let (r_min, r_max) = parse_radii(&radii)?;
+    let mut scaled = calibrate::scaled(&file.material, r_min, r_max)?;
+    scaled.name = name.unwrap_or_else(|| {
+        out.file_stem()
+            .map_or("material".into(), |s| s.to_string_lossy().into_owned())
+    });
+    let header = format!(
+                "Written by: rockcut scale {} --radii {radii} --out {}\n{} scaled to radii {r_min:e}..{r_max:e} m by similarity (scenes/materials/README.md); measure it with `rockcut lab ucs` and `rockcut lab brazilian`.\n",
+                material.display(),
+                out.display(),
+                file.material.name
+            );
+    rockcut::files::write_atomic(
+        &out,
+        rockcut::scene::material_file::to_ron(&scaled, &header).as_bytes(),
+    )
+    .map_err(|e| AppError(format!("{}: cannot write: {e}", out.display())))?;
+    println!("{}", out.display());
+    Ok(())
+}
+
+/// `rockcut report`.
+fn report_command(args: ReportArgs) -> Result<(), AppError> {
+    let ReportArgs { run_dir, out } = args;
+    rockcut::view::report::write_report(&run_dir, out.as_deref()).map(|path| {
+        println!("{}", path.display());
+    })
+}
+
+/// `rockcut study`.
+fn study_command(args: StudyArgs) -> Result<(), AppError> {
+    let StudyArgs {
+        scene,
+        varies,
+        jobs,
+        threads,
+        out,
+        emit_slurm,
+        collect,
+    } = args;
+    if let Some(dir) = collect {
+        let table = study::collect(&dir)?;
+        println!("{}\n{}", table.text(), dir.join("study.csv").display());
+        return Ok(());
+    }
+    let scene = scene.expect("clap requires a scene without --collect");
+    let study = Study::plan(&scene, varies)?;
+    let name = SceneFile::load(&scene)?.scene.name;
+    let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{name}_study")));
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = threads.unwrap_or((cores / jobs.max(1)).max(1));
+    if emit_slurm {
+        let script = study::emit_slurm(&study, &dir, jobs, threads)?;
+        println!(
+            "{} cases; submit with `sbatch {}`, then `rockcut study --collect {}`",
+            study.cases.len(),
+            script.display(),
+            dir.display()
+        );
+        return Ok(());
+    }
+    let table = study::run_study(&study, &dir, jobs, threads)?;
+    println!("{}\n{}", table.text(), dir.join("study.csv").display());
+    Ok(())
+}
+
+/// `rockcut bench`.
+fn bench_command(args: BenchArgs) -> Result<(), AppError> {
+    let BenchArgs {
+        json,
+        sizes,
+        no_blocks,
+        threads,
+        gaps,
+        scenes,
+        scene_steps,
+        overheads,
+    } = args;
+    rockcut::bench::run(
+        &rockcut::bench::BenchPlan {
+            sizes: if no_blocks { Vec::new() } else { sizes },
+            threads,
+            gaps,
+            scenes: rockcut::bench::scene_list(&scenes),
+            scene_steps,
+            overheads,
+        },
+        json,
+    )
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     // Ctrl-C ends a run cleanly at its next step: the outputs of the steps done are written and
     // a checkpoint is saved; the command then exits with 130.
     let stop = stop_on_ctrl_c();
     let result = match cli.command {
-        Command::Check { scene } => check(&scene),
-        Command::Run {
-            scene,
-            out,
-            steps,
-            threads,
-            rerun,
-            quiet,
-            settings,
-            checkpoint_every,
-            vtk,
-        } => (|| {
-            let mode = parse_rerun(&rerun)?;
-            let file = SceneFile::load_with(&scene, &settings)?;
-            for w in &file.warnings {
-                eprintln!("warning: {w}");
-            }
-            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&file.scene.name));
-            let opts = RunOptions {
-                out: out.clone(),
-                steps,
-                rerun: mode,
-                progress: !quiet,
-                checkpoint_every,
-                vtk_every: vtk,
-            };
-            let summary = thread_pool(threads)?.install(|| run_scene(&file, &opts, stop))?;
-            report_run(&out, &summary);
-            Ok(())
-        })(),
-        Command::Resume {
-            run_dir,
-            threads,
-            quiet,
-        } => (|| {
-            let summary = thread_pool(threads)?.install(|| resume_run(&run_dir, !quiet, stop))?;
-            report_run(&run_dir, &summary);
-            Ok(())
-        })(),
-        Command::Lab {
-            test,
-            material,
-            out,
-            target,
-            write,
-            strain_rate,
-            size,
-            radii,
-            seed,
-            specimens,
-            bond_gap,
-            rerun,
-            threads,
-            quiet,
-        } => (|| {
-            let mode = parse_rerun(&rerun)?;
-            let overrides = LabOverrides {
-                strain_rate,
-                size,
-                radii: radii.as_deref().map(parse_radii).transpose()?,
-                seed,
-                specimens,
-                bond_gap,
-            };
-            let test = match test {
-                LabKind::Ucs => LabTest::Ucs,
-                LabKind::Brazilian => LabTest::Brazilian,
-                LabKind::Conductivity => {
-                    if !matches!(mode, RerunMode::Off) {
-                        return Err(AppError(
-                            "--rerun: the conductivity test makes no recording; leave it out"
-                                .into(),
-                        ));
-                    }
-                    let command: Vec<String> = std::env::args().skip(1).collect();
-                    let cmd = conductivity::ConductivityCommand {
-                        material,
-                        out,
-                        target,
-                        write,
-                        overrides,
-                        progress: !quiet,
-                        command_line: format!("rockcut {}", command.join(" ")),
-                    };
-                    let outcome = thread_pool(threads)?
-                        .install(|| conductivity::run_command(&cmd, &Default::default(), stop))?;
-                    println!("{}", outcome.report);
-                    println!("outputs in {}", outcome.out.display());
-                    if outcome.calibration.as_ref().is_some_and(|c| !c.verified) {
-                        eprintln!(
-                            "warning: the verification run is not within {:.0} % of the target",
-                            100.0 * conductivity::VERIFY_TOLERANCE
-                        );
-                    }
-                    return Ok(());
-                }
-            };
-            if target.is_some() || write.is_some() {
-                return Err(AppError(
-                    "--target and --write belong to the conductivity test (rockcut lab conductivity FILE --target k=2.5); calibrate E, nu and the strengths with rockcut calibrate".into(),
-                ));
-            }
-            let mut file = MaterialFile::load(&material)?;
-            overrides.apply(&mut file.material, test)?;
-            let out = out.unwrap_or_else(|| {
-                PathBuf::from("runs").join(format!(
-                    "{}_{}",
-                    file.material.name,
-                    format!("{test:?}").to_lowercase()
-                ))
-            });
-            let opts = LabOptions {
-                rerun: mode,
-                recording: Some(out.join("recording.rrd")),
-                progress: !quiet,
-                ..LabOptions::default()
-            };
-            std::fs::create_dir_all(&out)
-                .map_err(|e| AppError(format!("{}: cannot create: {e}", out.display())))?;
-            let series =
-                thread_pool(threads)?.install(|| run_lab_series(&file, test, &opts, stop))?;
-            series.write(&out)?;
-            println!("{}", series.report());
-            println!("outputs in {}", out.display());
-            Ok(())
-        })(),
-        Command::Sweep {
-            material,
-            out,
-            kt_over_kn,
-            rt_over_rn,
-            threads,
-        } => (|| {
-            let file = MaterialFile::load(&material)?;
-            let mut plan = calibrate::SweepPlan::default();
-            for (given, into) in [
-                (kt_over_kn, &mut plan.kt_over_kn),
-                (rt_over_rn, &mut plan.rt_over_rn),
-            ] {
-                if let Some(values) = given {
-                    let mut sorted = values.clone();
-                    sorted.sort_by(f64::total_cmp);
-                    if values.len() < 2
-                        || sorted != values
-                        || values.iter().any(|v| !(v.is_finite() && *v > 0.0))
-                    {
-                        return Err(AppError("--kt-over-kn and --rt-over-rn take at least two positive values in increasing order, e.g. 0.1,0.5,1".into()));
-                    }
-                    *into = values;
-                }
-            }
-            let dim = file.material.dimension;
-            let out = out.unwrap_or_else(|| default_table(dim));
-            // Ctrl-C ends the running lab test; the rows finished before it make the table.
-            let table = thread_pool(threads)?.install(|| {
-                calibrate::sweep(&file.material, &plan, stop, |line| println!("{line}"))
-            })?;
-            calibrate::write_table(&table, &out)?;
-            println!("wrote {} and its plots", out.display());
-            Ok(())
-        })(),
-        Command::Calibrate {
-            dim,
-            radii,
-            target,
-            base,
-            table,
-            out,
-            name,
-            rt_over_rn,
-            kt_over_kn,
-            priority,
-            tolerance,
-            iterations,
-            seed,
-            specimens,
-            threads,
-        } => (|| {
-            let dim = match dim {
-                2 => Dimension::D2,
-                3 => Dimension::D3,
-                other => return Err(AppError(format!("--dim {other}: use 2 or 3"))),
-            };
-            let (r_min, r_max) = parse_radii(&radii)?;
-            let target = calibrate::parse_targets(&target)?;
-            // Without --table: the shipped table, from the source tree when run there (a sweep
-            // may have renewed it), else the copy built into the binary.
-            let table = match table {
-                Some(path) => calibrate::Relationships::load(&path)?,
-                None if default_table(dim).exists() => {
-                    calibrate::Relationships::load(&default_table(dim))?
-                }
-                None => calibrate::Relationships::shipped(dim),
-            };
-            let mut base = match &base {
-                Some(path) => {
-                    let file = MaterialFile::load(path)?;
-                    if file.material.dimension != dim {
-                        return Err(AppError(format!(
-                            "{}: the base material is {:?} but --dim is {}",
-                            path.display(),
-                            file.material.dimension,
-                            if dim == Dimension::D2 { 2 } else { 3 }
-                        )));
-                    }
-                    file.material
-                }
-                None => calibrate::default_base(dim, r_min, r_max, seed, table.bond_gap),
-            };
-            LabOverrides {
-                radii: Some((r_min, r_max)),
-                seed: Some(seed),
-                specimens,
-                ..Default::default()
-            }
-            .apply(&mut base, LabTest::Ucs)?;
-            let out = out.unwrap_or_else(|| {
-                PathBuf::from("runs").join(match dim {
-                    Dimension::D2 => "calibrated_2d.ron",
-                    Dimension::D3 => "calibrated_3d.ron",
-                })
-            });
-            base.name = name.unwrap_or_else(|| {
-                out.file_stem()
-                    .map_or("calibrated".into(), |s| s.to_string_lossy().into_owned())
-            });
-            if !(tolerance > 0.0 && tolerance < 1.0) || iterations == 0 {
-                return Err(AppError(
-                    "--tolerance must lie in (0, 1) and --iterations be at least 1".into(),
-                ));
-            }
-            for (flag, value, example) in [
-                ("--rt-over-rn", rt_over_rn, 4.0),
-                ("--kt-over-kn", kt_over_kn, 0.15),
-            ] {
-                if value.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
-                    return Err(AppError(format!(
-                        "{flag} {}: give a positive ratio, e.g. {flag} {example}",
-                        value.unwrap_or_default()
-                    )));
-                }
-            }
-            let request = calibrate::CalibrationRequest {
-                target,
-                rt_over_rn,
-                kt_over_kn,
-                priority: match priority {
-                    Priority::Tensile => calibrate::StrengthPriority::Tensile,
-                    Priority::Compressive => calibrate::StrengthPriority::Compressive,
-                    Priority::Balanced => calibrate::StrengthPriority::Balanced,
-                },
-                tolerance,
-                max_iterations: iterations,
-            };
-            // Ctrl-C ends the running verification run; the best finished one is written.
-            let (material, report) = thread_pool(threads)?.install(|| {
-                calibrate::calibrate(&base, &table, &request, stop, |line| println!("{line}"))
-            })?;
-            let command: Vec<String> = std::env::args().skip(1).collect();
-            let command = format!("rockcut {}", command.join(" "));
-            calibrate::write_calibration(&material, &report, &out, &command)?;
-            println!("{}", calibrate::comparison(&report));
-            println!("wrote {}", out.display());
-            if !report.converged {
-                eprintln!(
-                    "warning: not every target is within {:.0} %; see the notes above",
-                    100.0 * tolerance
-                );
-            }
-            Ok(())
-        })(),
-        Command::Assets { out } => (|| {
-            std::fs::create_dir_all(&out)
-                .map_err(|e| AppError(format!("{}: cannot create: {e}", out.display())))?;
-            for (name, bytes) in rockcut::scene::tool_shapes::standard_assets() {
-                let path = out.join(name);
-                rockcut::files::write_atomic(&path, &bytes)
-                    .map_err(|e| AppError(format!("{}: cannot write: {e}", path.display())))?;
-                println!("wrote {}", path.display());
-            }
-            Ok(())
-        })(),
-        Command::Inspect { recording } => {
-            rockcut::view::recording::read_summary(&recording).map(|s| {
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&s).expect("summary serialises")
-                );
-            })
-        }
-        Command::Scale {
-            material,
-            radii,
-            out,
-            name,
-        } => (|| {
-            let file = MaterialFile::load(&material)?;
-            let (r_min, r_max) = parse_radii(&radii)?;
-            let mut scaled = calibrate::scaled(&file.material, r_min, r_max)?;
-            scaled.name = name.unwrap_or_else(|| {
-                out.file_stem()
-                    .map_or("material".into(), |s| s.to_string_lossy().into_owned())
-            });
-            let header = format!(
-                "Written by: rockcut scale {} --radii {radii} --out {}\n{} scaled to radii {r_min:e}..{r_max:e} m by similarity (scenes/materials/README.md); measure it with `rockcut lab ucs` and `rockcut lab brazilian`.\n",
-                material.display(),
-                out.display(),
-                file.material.name
-            );
-            rockcut::files::write_atomic(
-                &out,
-                rockcut::scene::material_file::to_ron(&scaled, &header).as_bytes(),
-            )
-            .map_err(|e| AppError(format!("{}: cannot write: {e}", out.display())))?;
-            println!("{}", out.display());
-            Ok(())
-        })(),
-        Command::Report { run_dir, out } => {
-            rockcut::view::report::write_report(&run_dir, out.as_deref()).map(|path| {
-                println!("{}", path.display());
-            })
-        }
-        Command::Study {
-            scene,
-            varies,
-            jobs,
-            threads,
-            out,
-            emit_slurm,
-            collect,
-        } => (|| {
-            if let Some(dir) = collect {
-                let table = study::collect(&dir)?;
-                println!("{}\n{}", table.text(), dir.join("study.csv").display());
-                return Ok(());
-            }
-            let scene = scene.expect("clap requires a scene without --collect");
-            let study = Study::plan(&scene, varies)?;
-            let name = SceneFile::load(&scene)?.scene.name;
-            let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{name}_study")));
-            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            let threads = threads.unwrap_or((cores / jobs.max(1)).max(1));
-            if emit_slurm {
-                let script = study::emit_slurm(&study, &dir, jobs, threads)?;
-                println!(
-                    "{} cases; submit with `sbatch {}`, then `rockcut study --collect {}`",
-                    study.cases.len(),
-                    script.display(),
-                    dir.display()
-                );
-                return Ok(());
-            }
-            let table = study::run_study(&study, &dir, jobs, threads)?;
-            println!("{}\n{}", table.text(), dir.join("study.csv").display());
-            Ok(())
-        })(),
-        Command::Bench {
-            json,
-            sizes,
-            no_blocks,
-            threads,
-            gaps,
-            scenes,
-            scene_steps,
-            overheads,
-        } => rockcut::bench::run(
-            &rockcut::bench::BenchPlan {
-                sizes: if no_blocks { Vec::new() } else { sizes },
-                threads,
-                gaps,
-                scenes: rockcut::bench::scene_list(&scenes),
-                scene_steps,
-                overheads,
-            },
-            json,
-        ),
+        Command::Check(args) => check_command(args),
+        Command::Run(args) => run_command(args, stop),
+        Command::Resume(args) => resume_command(args, stop),
+        Command::Lab(args) => lab_command(args, stop),
+        Command::Sweep(args) => sweep_command(args, stop),
+        Command::Calibrate(args) => calibrate_command(args, stop),
+        Command::Assets(args) => assets_command(args),
+        Command::Inspect(args) => inspect_command(args),
+        Command::Scale(args) => scale_command(args),
+        Command::Report(args) => report_command(args),
+        Command::Study(args) => study_command(args),
+        Command::Bench(args) => bench_command(args),
     };
     match result {
         Ok(()) if stop.load(Ordering::Relaxed) => ExitCode::from(130),
