@@ -294,6 +294,13 @@ fn bad_meshes_are_refused_with_a_reason() {
         err.contains("line 3") && err.contains("refers to no vertex"),
         "{err}"
     );
+    let nan_obj = dir.path().join("nan.obj");
+    std::fs::write(&nan_obj, "v 0 0 0\nv NaN 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let err = mesh_io::load(&nan_obj, 1.0).unwrap_err();
+    assert!(
+        err.contains("vertex 2") && err.contains("not a finite point"),
+        "{err}"
+    );
 }
 
 #[test]

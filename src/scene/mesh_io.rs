@@ -24,6 +24,14 @@ pub fn load(path: &Path, scale: f64) -> Result<ToolSurface, String> {
         _ => Err("unknown mesh format; use an .stl (binary or ASCII) or .obj file".to_owned()),
     }
     .map_err(|e| format!("{}: {e}", path.display()))?;
+    if let Some(k) = vertices.iter().position(|v| !v.is_finite()) {
+        return Err(format!(
+            "{}: vertex {} is {}, not a finite point; correct or remove it",
+            path.display(),
+            k + 1,
+            vertices[k]
+        ));
+    }
     let vertices = vertices.into_iter().map(|v| v * scale).collect();
     ToolSurface::mesh(vertices, triangles).map_err(|e| format!("{}: {e}", path.display()))
 }
