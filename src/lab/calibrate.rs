@@ -244,14 +244,14 @@ impl Relationships {
     /// Plots of the two relationships.
     pub fn plots(&self) -> [LinePlot; 2] {
         let dim = match self.dimension {
-            Dimension::D2 => ("E/kn", "sigma r/Rn"),
-            Dimension::D3 => ("E r/kn", "sigma r2/Rn"),
+            Dimension::D2 => ("E/kn", "σ r/Rn"),
+            Dimension::D3 => ("E r/kn", "σ r²/Rn"),
         };
         [
             LinePlot {
                 title: format!("elastic relationships ({:?})", self.dimension),
                 x_label: "kt/kn".into(),
-                y_label: format!("{} and nu", dim.0),
+                y_label: format!("{} and ν", dim.0),
                 series: vec![
                     Series {
                         label: dim.0.into(),
@@ -263,7 +263,7 @@ impl Relationships {
                         color: [31, 119, 180],
                     },
                     Series {
-                        label: "nu".into(),
+                        label: "ν".into(),
                         points: self
                             .elastic
                             .iter()

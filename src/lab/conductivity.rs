@@ -793,7 +793,7 @@ impl ConductivityResult {
                 self.material, self.dimension, self.effective_conductivity_w_per_m_k
             ),
             x_label: "height (mm)".into(),
-            y_label: "temperature (C)".into(),
+            y_label: "temperature (°C)".into(),
             series: vec![
                 Series {
                     label: "mean per height bin".into(),
@@ -966,7 +966,7 @@ impl ConductivitySeries {
                 self.specimens.len()
             ),
             x_label: "height (mm)".into(),
-            y_label: "temperature (C)".into(),
+            y_label: "temperature (°C)".into(),
             series,
         }
     }

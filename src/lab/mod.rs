@@ -682,7 +682,7 @@ impl LabResult {
             LabTest::Ucs => LinePlot {
                 title: format!("UCS {} ({:?})", self.material, self.dimension),
                 x_label: "strain (%)".into(),
-                y_label: "axial stress (MPa)".into(),
+                y_label: "axial stress σ (MPa)".into(),
                 series: vec![
                     Series {
                         label: "axial (gauges)".into(),
@@ -716,7 +716,7 @@ impl LabResult {
             LabTest::Brazilian => LinePlot {
                 title: format!("Brazilian {} ({:?})", self.material, self.dimension),
                 x_label: "platen strain (%)".into(),
-                y_label: "2F/(pi D t) (MPa)".into(),
+                y_label: "σt = 2F/(πDt) (MPa)".into(),
                 series: vec![Series {
                     label: "platens".into(),
                     points: self

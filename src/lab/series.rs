@@ -251,8 +251,8 @@ impl LabSeries {
                 LabTest::Brazilian => "platen strain (%)".into(),
             },
             y_label: match self.test {
-                LabTest::Ucs => "axial stress (MPa)".into(),
-                LabTest::Brazilian => "2F/(pi D t) (MPa)".into(),
+                LabTest::Ucs => "axial stress σ (MPa)".into(),
+                LabTest::Brazilian => "σt = 2F/(πDt) (MPa)".into(),
             },
             series: self
                 .specimens

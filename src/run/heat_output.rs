@@ -75,7 +75,7 @@ impl TemperatureHistory {
         LinePlot {
             title: format!("tool {} temperature", t.name),
             x_label: "time (ms)".into(),
-            y_label: "temperature (C)".into(),
+            y_label: "temperature (°C)".into(),
             series: vec![
                 line("peak", 1, [214, 39, 40]),
                 line("contact surface peak", 3, [255, 127, 14]),
