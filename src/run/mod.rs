@@ -17,6 +17,7 @@ use serde::Serialize;
 
 use rockcut_systems::fragments::Clusters;
 use rockcut_systems::packing::PackingStats;
+use rockcut_systems::tools::{Tool, ToolLoad, ToolOrder};
 use rockcut_systems::{Simulation, Stage};
 
 use crate::error::{io_error, AppError};
@@ -350,11 +351,14 @@ impl<'a> Run<'a> {
     /// What is non-finite in the state after `step`, if anything: the tools' loads every step,
     /// the particles every 100 steps.
     fn non_finite_state(&self, step: u64) -> Option<String> {
-        let tools = self.sim.tools();
-        if let Some((tool, _, _)) = tools.iter().find(|(_, _, load)| {
-            !(load.force.is_finite() && load.moment.is_finite() && load.work.is_finite())
-        }) {
-            return Some(format!("the force on tool \"{}\" is not finite", tool.name));
+        let world = &self.sim.world;
+        let unstable_tool = world.resource::<ToolOrder>().0.iter().find_map(|&e| {
+            let load = world.get::<ToolLoad>(e)?;
+            let finite = load.force.is_finite() && load.moment.is_finite() && load.work.is_finite();
+            (!finite).then(|| world.get::<Tool>(e).map_or("?", |t| t.name.as_str()))
+        });
+        if let Some(name) = unstable_tool {
+            return Some(format!("the force on tool \"{name}\" is not finite"));
         }
         if step.is_multiple_of(100) || step == self.steps {
             if let Some(i) = self.sim.particles().first_non_finite() {

@@ -388,6 +388,8 @@ pub struct ToolPlacement {
     pub bounds: (DVec3, DVec3),
     /// Smallest gap between the tool and a particle's surface (m); negative: an overlap.
     pub gap: f64,
+    /// The particle of that gap, when one is near the tool.
+    pub closest: Option<usize>,
 }
 
 /// The tools' placements, refusing a tool or wall that starts inside the rock.
@@ -405,9 +407,8 @@ pub fn check_placement(
         .enumerate()
         .map(|(k, (tool, facets))| {
             let placement = tool_placement(tool, facets, setup);
-            let deepest = deepest_overlap(tool, facets, setup);
-            if let Some((i, overlap)) = deepest {
-                let r = setup.particles.radius[i];
+            if let Some(i) = placement.closest {
+                let (r, overlap) = (setup.particles.radius[i], -placement.gap);
                 if overlap > START_OVERLAP * r {
                     return Err(file.error_at(
                         "name",
@@ -429,29 +430,6 @@ pub fn check_placement(
         .collect()
 }
 
-/// The particle overlapping the tool most at t = 0, and by how much (m).
-fn deepest_overlap(
-    tool: &Tool,
-    facets: &ToolFacets,
-    setup: &AssemblySetup,
-) -> Option<(usize, f64)> {
-    let (lo, hi) = tool.world_bounds(facets);
-    let p = &setup.particles;
-    (0..p.len())
-        .filter(|&i| {
-            let (x, r) = (p.position[i], p.radius[i]);
-            x.cmpge(lo - r).all() && x.cmple(hi + r).all()
-        })
-        .map(|i| {
-            (
-                i,
-                p.radius[i] - signed_distance(tool, facets, p.position[i]),
-            )
-        })
-        .filter(|&(_, overlap)| overlap > 0.0)
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-}
-
 fn tool_placement(tool: &Tool, facets: &ToolFacets, setup: &AssemblySetup) -> ToolPlacement {
     let bounds = tool.world_bounds(facets);
     let p = &setup.particles;
@@ -461,10 +439,16 @@ fn tool_placement(tool: &Tool, facets: &ToolFacets, setup: &AssemblySetup) -> To
     let (lo, hi) = (bounds.0 - margin, bounds.1 + margin);
     let near = (0..p.len())
         .filter(|&i| p.position[i].cmpge(lo).all() && p.position[i].cmple(hi).all())
-        .map(|i| signed_distance(tool, facets, p.position[i]) - p.radius[i])
-        .fold(f64::INFINITY, f64::min);
-    let gap = if near.is_finite() {
-        near
+        .map(|i| {
+            (
+                i,
+                signed_distance(tool, facets, p.position[i]) - p.radius[i],
+            )
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .filter(|(_, gap)| gap.is_finite());
+    let gap = if let Some((_, gap)) = near {
+        gap
     } else {
         let (rock_lo, rock_hi) = p.position.iter().fold(
             (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)),
@@ -480,6 +464,7 @@ fn tool_placement(tool: &Tool, facets: &ToolFacets, setup: &AssemblySetup) -> To
         position: tool.position,
         bounds,
         gap,
+        closest: near.map(|(i, _)| i),
     }
 }
 
