@@ -9,4 +9,5 @@ pub mod progress;
 pub mod run;
 pub mod scene;
 pub mod study;
+pub mod validate;
 pub mod view;

@@ -76,6 +76,11 @@ enum Command {
     /// specific energy, peak tool temperature and worn volume against the values. Finished
     /// cases are skipped when run again.
     Study(StudyArgs),
+    /// The cutting-force validation (docs/validation.md): speed and depth sweeps of the 2D and
+    /// 3D pick scenes as studies, then validation.md with the tables, the quasi-static speed,
+    /// the exponent of force against depth beside the theories, and plots. Hours on 2 cores;
+    /// finished cases are kept when run again.
+    Validate(ValidateArgs),
     /// Measure particle-steps per second of bonded blocks and of the shipped cutting scenes,
     /// and packing time (docs/performance.md).
     Bench(BenchArgs),
@@ -301,6 +306,25 @@ struct StudyArgs {
     /// on a cluster.
     #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "varies", "emit_slurm"])]
     collect: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct ValidateArgs {
+    /// The folder holding pick_cut_2d.ron and pick_cut_3d.ron.
+    #[arg(long, default_value = "scenes")]
+    scenes: PathBuf,
+    /// Output folder [default: runs/validation].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Run only these sweeps (speed_2d, depth_2d, speed_3d, depth_3d); repeatable.
+    #[arg(long)]
+    only: Vec<String>,
+    /// Cases run at once.
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Worker threads of each case [default: the cores shared among the jobs].
+    #[arg(long, value_parser = at_least_one)]
+    threads: Option<usize>,
 }
 
 #[derive(clap::Args)]
@@ -839,6 +863,16 @@ fn study_command(args: StudyArgs) -> Result<(), AppError> {
     Ok(())
 }
 
+/// `rockcut validate`.
+fn validate_command(args: ValidateArgs) -> Result<(), AppError> {
+    let out = args.out.unwrap_or_else(rockcut::validate::default_out);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = args.threads.unwrap_or((cores / args.jobs.max(1)).max(1));
+    let page = rockcut::validate::validate(&args.scenes, &out, &args.only, args.jobs, threads)?;
+    println!("{page}{}", out.join("validation.md").display());
+    Ok(())
+}
+
 /// `rockcut bench`.
 fn bench_command(args: BenchArgs) -> Result<(), AppError> {
     let BenchArgs {
@@ -881,6 +915,7 @@ fn main() -> ExitCode {
         Command::Scale(args) => scale_command(args),
         Command::Report(args) => report_command(args),
         Command::Study(args) => study_command(args),
+        Command::Validate(args) => validate_command(args),
         Command::Bench(args) => bench_command(args),
     };
     match result {

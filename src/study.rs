@@ -389,10 +389,21 @@ pub struct Row {
 
 /// The results tabulated and plotted: column name, plot axis label, and how it is read from a
 /// run's `summary.json` (sums and maxima over the scene's tools).
-pub const METRICS: [(&str, &str); 6] = [
-    ("mean_cutting_force_n", "mean cutting force (N)"),
-    ("steady_cutting_force_n", "steady cutting force (N)"),
-    ("peak_cutting_force_n", "peak cutting force (N)"),
+pub const METRICS: [(&str, &str); 8] = [
+    ("steady_cutting_force_n", "steady mean cutting force (N)"),
+    ("steady_normal_force_n", "steady mean normal force (N)"),
+    (
+        "p95_cutting_force_n",
+        "95th percentile of the cutting force (N)",
+    ),
+    (
+        "lowpass_peak_cutting_force_n",
+        "peak low-passed cutting force (N)",
+    ),
+    (
+        "run_peak_cutting_force_n",
+        "peak cutting force of the run (N)",
+    ),
     ("specific_energy_mj_per_m3", "specific energy (MJ/m3)"),
     ("tool_peak_c", "peak tool temperature (C)"),
     ("worn_volume_mm3", "worn volume (mm3)"),
@@ -400,24 +411,29 @@ pub const METRICS: [(&str, &str); 6] = [
 
 fn metrics_of(summary: &Value) -> Vec<Option<f64>> {
     let tools = summary["tools"].as_array().cloned().unwrap_or_default();
-    let cutting = |key: &str| -> Vec<f64> {
+    // The values at `pointer` in each tool's `component` entry.
+    let of = |component: &str, pointer: &str| -> Vec<f64> {
         tools
             .iter()
             .filter_map(|t| {
                 t["components"]
                     .as_array()?
                     .iter()
-                    .find(|c| c["component"] == "cutting")?[key]
+                    .find(|c| c["component"] == component)?
+                    .pointer(pointer)?
                     .as_f64()
             })
             .collect()
     };
+    let cutting = |pointer: &str| of("cutting", pointer);
     let sum = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum());
     let max = |v: Vec<f64>| v.into_iter().reduce(f64::max);
     vec![
-        sum(cutting("mean_n")),
-        sum(cutting("steady_mean_n")),
-        max(cutting("peak_n")),
+        sum(cutting("/steady/mean_n")),
+        sum(of("normal", "/steady/mean_n")),
+        max(cutting("/steady/p95_n")),
+        max(cutting("/steady/lowpass_peak_n")),
+        max(cutting("/run_peak_n")),
         summary["specific_energy_j_per_m3"]
             .as_f64()
             .map(|e| e / 1e6),

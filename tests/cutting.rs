@@ -89,7 +89,7 @@ fn a_2d_pick_cut_writes_forces_in_the_tool_frame_work_and_fragments() {
     };
     let summary = run_scene(&file, &opts, &AtomicBool::new(false)).unwrap();
     let frame = std::fs::read_to_string(out.path().join("forces_pick_tool_frame.csv")).unwrap();
-    assert!(frame.starts_with("t,cutting,normal,side\n"));
+    assert!(frame.starts_with("t,cutting,normal,side,travel_m,contacts\n"));
     let global = std::fs::read_to_string(out.path().join("forces_pick.csv")).unwrap();
     assert!(global.starts_with("t,fx,fy,fz,mx,my,mz\n"));
     assert_eq!(frame.lines().count(), global.lines().count());
@@ -101,9 +101,12 @@ fn a_2d_pick_cut_writes_forces_in_the_tool_frame_work_and_fragments() {
     );
     // The rock resists the cut (+cutting) and pushes the pick off the surface (+normal); in 2D
     // there is no side force.
-    assert!(cutting.steady_mean_n > 0.0 && normal.steady_mean_n > 0.0);
-    assert!(cutting.peak_n > cutting.mean_n && cutting.std_n > 0.0);
-    assert_eq!(side.peak_n, 0.0);
+    let steady = |c: &rockcut::run::output::ComponentStats| c.steady.clone().expect("a steady cut");
+    assert!(steady(cutting).mean_n > 0.0 && steady(normal).mean_n > 0.0);
+    assert!(cutting.run_peak_n > cutting.run_mean_n && steady(cutting).std_n > 0.0);
+    assert!(steady(cutting).p95_n >= steady(cutting).p50_n);
+    assert!(steady(cutting).lowpass_peak_n <= steady(cutting).peak_n);
+    assert_eq!(side.run_peak_n, 0.0);
     // With the pick moving along x, the frame's cutting force is the global −fx.
     let last: Vec<f64> = global
         .lines()

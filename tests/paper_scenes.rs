@@ -45,7 +45,7 @@ fn component(summary: &RunSummary, name: &str) -> f64 {
         .iter()
         .find(|c| c.component == name)
         .unwrap_or_else(|| panic!("a {name} component"))
-        .mean_n
+        .run_mean_n
 }
 
 /// The tool's work on the rock against its mean cutting force times the distance its apex

@@ -269,7 +269,7 @@ fn run(file: &SceneFile, out: &Path) -> RunSummary {
 }
 
 fn mean_cutting_force(summary: &RunSummary) -> f64 {
-    summary.tools[0].components[0].mean_n
+    summary.tools[0].components[0].run_mean_n
 }
 
 #[test]

@@ -26,7 +26,7 @@ fn thrust(summary: &RunSummary) -> f64 {
         .iter()
         .find(|c| c.component == "normal")
         .expect("a normal component")
-        .mean_n
+        .run_mean_n
 }
 
 /// The wear scene without wear and with its pick replaced by the closed polyline in

@@ -5,6 +5,7 @@ pub mod checkpoint_file;
 pub mod element_output;
 pub mod heat_output;
 pub mod output;
+pub mod steady_cut;
 pub mod vtk_output;
 pub mod wear_output;
 
@@ -30,10 +31,11 @@ use crate::run::output::{
     clear_run_folder, record_forces, state_digest, EndState, ForceHistory, FragmentSummary,
     ToolForceSummary, WallForceSummary,
 };
+use crate::run::steady_cut::SteadyRule;
 use crate::run::vtk_output::{VtkFrame, VtkSeries};
 use crate::run::wear_output::{record_wear, worn_tool_files, WearHistory, WearSummary};
 use crate::scene::setup::{ready, Ready};
-use crate::scene::SceneFile;
+use crate::scene::{SceneFile, SteadySpec};
 pub use crate::view::rerun_log::RerunMode;
 use crate::view::rerun_log::{attach_logger, close_stream, open_stream, RerunLogger};
 
@@ -157,6 +159,20 @@ pub fn resume_run(dir: &Path, progress: bool, stop: &AtomicBool) -> Result<RunSu
     run.go(stop)
 }
 
+/// The steady-cut rule of a scene: its `output.steady` lengths, each left out a multiple of the
+/// mean particle diameter.
+fn steady_rule(spec: &SteadySpec, radii: &[f64]) -> SteadyRule {
+    let diameter = 2.0 * radii.iter().sum::<f64>() / radii.len().max(1) as f64;
+    let default = SteadyRule::for_particle_diameter(diameter);
+    SteadyRule {
+        window_m: spec.window_m.map_or(default.window_m, |v| v.0),
+        settle_m: spec.settle_m.map_or(default.settle_m, |v| v.0),
+        lowpass_wavelength_m: spec
+            .lowpass_wavelength_m
+            .map_or(default.lowpass_wavelength_m, |v| v.0),
+    }
+}
+
 /// A run in progress: the simulation with its output systems, and what the summary needs.
 struct Run<'a> {
     sim: Simulation,
@@ -165,6 +181,7 @@ struct Run<'a> {
     packings: Vec<PackingStats>,
     critical_dt: f64,
     steps: u64,
+    steady_rule: SteadyRule,
     initial_clusters: Clusters,
     resumed_from_step: Option<u64>,
     /// Wall-clock seconds of the parts of the run before this one.
@@ -213,6 +230,7 @@ impl<'a> Run<'a> {
             sim.schedule.add_systems(record_wear.in_set(Stage::Output));
         }
         sim.rebuilt::<RerunLogger>();
+        let steady_rule = steady_rule(&scene.output.steady, &sim.particles().radius);
         let resumed_from_step = resumed.map(|c| c.step);
         let recording_path = opts.out.join(match resumed_from_step {
             None => "recording.rrd".to_owned(),
@@ -225,6 +243,7 @@ impl<'a> Run<'a> {
             packings,
             critical_dt,
             steps: opts.steps.unwrap_or(scene_steps),
+            steady_rule,
             initial_clusters,
             resumed_from_step,
             earlier_wall_seconds: resumed.map_or(0.0, |c| c.wall_seconds),
@@ -473,7 +492,7 @@ impl<'a> Run<'a> {
             .tools
             .iter()
             .zip(sim.tools())
-            .map(|(t, (_, _, load))| ToolForceSummary::of(t, load.work, scene.output.steady_from))
+            .map(|(t, (_, _, load))| ToolForceSummary::of(t, load.work, &self.steady_rule))
             .collect();
         let cutting_work_j: f64 = tools.iter().map(|t| t.work_j).sum();
         let specific_energy_j_per_m3 = (fragments.detached_rock_volume_m3 > 0.0

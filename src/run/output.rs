@@ -14,6 +14,7 @@ use rockcut_systems::particles::Particles;
 use rockcut_systems::tools::{Tool, ToolLoad, ToolOrder};
 use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
 
+use crate::run::steady_cut::{lowpass, phases, ForceStats, Sample, SteadyRule};
 use crate::scene::setup::ToolFrame;
 
 /// What `rockcut run` writes into a run folder, by name or by extension.
@@ -91,8 +92,24 @@ pub struct WallSeries {
 pub struct ToolSeries {
     pub series: WallSeries,
     pub frame: ToolFrame,
-    /// Rows of t and the three frame components (N).
-    pub frame_rows: Vec<[f64; 4]>,
+    /// Rows of t, the three frame components (N), the tool's travel (m) and its contact count.
+    pub frame_rows: Vec<[f64; 6]>,
+    /// Where the tool's reference point was at the last sample.
+    pub last_position: Option<DVec3>,
+}
+
+impl ToolSeries {
+    /// The engagement part of each sample, for the steady-cut rule.
+    pub fn samples(&self) -> Vec<Sample> {
+        self.frame_rows
+            .iter()
+            .map(|r| Sample {
+                t: r[0],
+                travel_m: r[4],
+                contacts: r[5],
+            })
+            .collect()
+    }
 }
 
 /// Force history of every wall and tool, sampled every `interval` steps (Output stage).
@@ -114,6 +131,7 @@ impl ForceHistory {
                     series: WallSeries::default(),
                     frame,
                     frame_rows: Vec::new(),
+                    last_position: None,
                 })
                 .collect(),
         }
@@ -129,11 +147,11 @@ impl ForceHistory {
             .collect();
         for t in &self.tools {
             let [a, b, c] = &t.frame.labels;
-            let mut s = format!("t,{a},{b},{c}\n");
+            let mut s = format!("t,{a},{b},{c},travel_m,contacts\n");
             for r in &t.frame_rows {
                 s.push_str(&format!(
-                    "{:.9e},{:.9e},{:.9e},{:.9e}\n",
-                    r[0], r[1], r[2], r[3]
+                    "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{}\n",
+                    r[0], r[1], r[2], r[3], r[4], r[5]
                 ));
             }
             out.push((format!("forces_{}_tool_frame.csv", t.series.name), s));
@@ -181,7 +199,13 @@ pub fn record_forces(
             .rows
             .push([clock.time, f.x, f.y, f.z, m.x, m.y, m.z]);
         let [a, b, c] = t.frame.components(tool, f);
-        t.frame_rows.push([clock.time, a, b, c]);
+        let step = t
+            .last_position
+            .map_or(0.0, |p| (tool.position - p).length());
+        t.last_position = Some(tool.position);
+        let travel = t.frame_rows.last().map_or(0.0, |r| r[4]) + step;
+        t.frame_rows
+            .push([clock.time, a, b, c, travel, load.contacts as f64]);
     }
     let walls: Vec<_> = order.0.iter().filter_map(|&e| walls.get(e).ok()).collect();
     if history.walls.len() != walls.len() {
@@ -243,15 +267,35 @@ impl WallForceSummary {
     }
 }
 
-/// Statistics of one force component over the run (N).
+/// One force component of a tool: over the whole run, over the start-up transient and over the
+/// steady cut (N; 2D per m of thickness).
 #[derive(Clone, Debug, Serialize)]
 pub struct ComponentStats {
     pub component: String,
-    pub mean_n: f64,
-    pub peak_n: f64,
-    pub std_n: f64,
-    /// Mean over the steady part: the samples after `steady_from` of the run's time.
-    pub steady_mean_n: f64,
+    pub run_mean_n: f64,
+    /// The largest value of the run, the first impact included.
+    pub run_peak_n: f64,
+    /// The largest value from the first contact to the steady cut; null without contact.
+    pub transient_peak_n: Option<f64>,
+    /// Over the steady cut; null when the run ends before it.
+    pub steady: Option<ForceStats>,
+}
+
+/// Where a tool's cut was steady, by the rule of [`crate::run::steady_cut`].
+#[derive(Clone, Debug, Serialize)]
+pub struct Engagement {
+    pub rule: SteadyRule,
+    pub first_contact_s: f64,
+    pub transient_travel_m: f64,
+    /// The steady cut's start and end (s) and the tool's travel over it (m); null without one.
+    pub steady_from_s: Option<f64>,
+    pub steady_to_s: Option<f64>,
+    pub steady_travel_m: Option<f64>,
+    /// Mean speed over the steady cut (m/s) and the low-pass cut-off it gives (Hz).
+    pub speed_m_per_s: Option<f64>,
+    pub lowpass_cutoff_hz: Option<f64>,
+    /// Mean number of particles touching the tool over the steady cut.
+    pub mean_contacts: Option<f64>,
 }
 
 /// What the summary says of one tool.
@@ -259,6 +303,8 @@ pub struct ComponentStats {
 pub struct ToolForceSummary {
     pub name: String,
     pub samples: usize,
+    /// The phases of the cut; null when the tool never touched the rock.
+    pub engagement: Option<Engagement>,
     pub components: Vec<ComponentStats>,
     /// Work the tool did on the rock (J; 2D per m of thickness).
     pub work_j: f64,
@@ -266,47 +312,74 @@ pub struct ToolForceSummary {
 
 impl ToolForceSummary {
     /// `work` is the tool's work at the end of the run (J).
-    pub fn of(t: &ToolSeries, work: f64, steady_from: f64) -> Self {
-        let end = t.frame_rows.last().map_or(0.0, |r| r[0]);
+    pub fn of(t: &ToolSeries, work: f64, rule: &SteadyRule) -> Self {
+        let rows = &t.frame_rows;
+        let samples = t.samples();
+        let phases = phases(&samples, rule);
+        let steady = phases.as_ref().and_then(|p| p.steady.clone());
+        let speed = steady.as_ref().and_then(|s| {
+            let (a, b) = (&rows[s.start], &rows[s.end - 1]);
+            (b[0] > a[0]).then(|| (b[4] - a[4]) / (b[0] - a[0]))
+        });
+        let sample_dt = match rows.as_slice() {
+            [a, b, ..] => b[0] - a[0],
+            _ => 0.0,
+        };
+        let cutoff = speed
+            .filter(|&v| v > 0.0 && sample_dt > 0.0)
+            .map(|v| v / rule.lowpass_wavelength_m);
         let components = (0..3)
             .map(|c| {
-                let values: Vec<f64> = t.frame_rows.iter().map(|r| r[c + 1]).collect();
-                let steady: Vec<f64> = t
-                    .frame_rows
-                    .iter()
-                    .filter(|r| r[0] >= steady_from * end)
-                    .map(|r| r[c + 1])
-                    .collect();
-                let mean = mean(&values);
-                let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>()
-                    / values.len().max(1) as f64;
+                let values: Vec<f64> = rows.iter().map(|r| r[c + 1]).collect();
+                let peak = |range: std::ops::Range<usize>| {
+                    values[range].iter().copied().fold(f64::MIN, f64::max)
+                };
                 ComponentStats {
                     component: t.frame.labels[c].clone(),
-                    mean_n: mean,
-                    peak_n: values.iter().cloned().fold(f64::MIN, f64::max).max(0.0),
-                    std_n: var.sqrt(),
-                    steady_mean_n: mean_or_zero(&steady),
+                    run_mean_n: values.iter().sum::<f64>() / values.len().max(1) as f64,
+                    run_peak_n: peak(0..values.len()).max(0.0),
+                    transient_peak_n: phases
+                        .as_ref()
+                        .filter(|p| !p.transient.is_empty())
+                        .map(|p| peak(p.transient.clone())),
+                    steady: steady.clone().map(|range| {
+                        let lowpassed = cutoff
+                            .map_or_else(|| values.clone(), |fc| lowpass(&values, sample_dt, fc));
+                        ForceStats::of(&values, &lowpassed, range)
+                    }),
                 }
             })
             .collect();
+        let engagement = phases.map(|p| {
+            let time = |i: usize| rows[i][0];
+            let travel = |i: usize| rows[i][4];
+            Engagement {
+                rule: *rule,
+                first_contact_s: time(p.transient.start),
+                transient_travel_m: travel(p.transient.end.min(rows.len() - 1))
+                    - travel(p.transient.start),
+                steady_from_s: steady.as_ref().map(|s| time(s.start)),
+                steady_to_s: steady.as_ref().map(|s| time(s.end - 1)),
+                steady_travel_m: steady.as_ref().map(|s| travel(s.end - 1) - travel(s.start)),
+                speed_m_per_s: speed,
+                lowpass_cutoff_hz: cutoff,
+                mean_contacts: steady
+                    .as_ref()
+                    .map(|s| rows[s.clone()].iter().map(|r| r[5]).sum::<f64>() / s.len() as f64),
+            }
+        });
         Self {
             name: t.series.name.clone(),
-            samples: t.frame_rows.len(),
+            samples: rows.len(),
+            engagement,
             components,
             work_j: work,
         }
     }
-}
 
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len().max(1) as f64
-}
-
-fn mean_or_zero(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        0.0
-    } else {
-        mean(v)
+    /// The steady mean of component `c` (0 cutting, 1 normal, 2 side), when there is one.
+    pub fn steady_mean(&self, c: usize) -> Option<f64> {
+        self.components[c].steady.as_ref().map(|s| s.mean_n)
     }
 }
 

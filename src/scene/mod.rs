@@ -185,11 +185,24 @@ impl MaterialSpec {
     }
 }
 
-#[derive(Clone, Copy, Debug, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 pub enum DampingSpec {
     None,
     Local { coefficient: Fraction },
     Viscous { ratio: Fraction },
+}
+
+impl std::fmt::Display for DampingSpec {
+    /// As a scene file writes it: `Local(coefficient: 0.7)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DampingSpec::None => write!(f, "None"),
+            DampingSpec::Local { coefficient } => {
+                write!(f, "Local(coefficient: {})", coefficient.0)
+            }
+            DampingSpec::Viscous { ratio } => write!(f, "Viscous(ratio: {})", ratio.0),
+        }
+    }
 }
 
 pub fn default_damping() -> DampingSpec {
@@ -508,6 +521,8 @@ impl TryFrom<f64> for SafetyFactor {
 pub enum EndSpec {
     Steps(u64),
     Seconds(Positive),
+    /// When the first tool's reference point has travelled this far (m) at its start speed.
+    Travel(Positive),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
@@ -532,9 +547,21 @@ pub struct OutputSpec {
     pub color_by: ColorBy,
     /// Verlet skin as a fraction of the smallest particle radius.
     pub skin_ratio: f64,
-    /// Tool force statistics over the "steady part" use the samples after this fraction of the
-    /// run's time.
-    pub steady_from: f64,
+    /// The lengths of the rule that finds each tool's steady cut.
+    pub steady: SteadySpec,
+}
+
+/// The lengths of the steady-cut rule (m of tool travel, docs/validation.md); each left out is a
+/// multiple of the rock's mean particle diameter d: window 4d, settle 4d, wavelength 2d.
+#[derive(Clone, Copy, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SteadySpec {
+    /// The travel the tool's contact count is averaged over to tell engagement.
+    pub window_m: Option<Positive>,
+    /// The travel after full engagement that still counts as start-up.
+    pub settle_m: Option<Positive>,
+    /// The low-pass cut-off as a wavelength of travel (cut-off frequency = speed / wavelength).
+    pub lowpass_wavelength_m: Option<Positive>,
 }
 
 impl Default for OutputSpec {
@@ -544,7 +571,7 @@ impl Default for OutputSpec {
             rerun_interval: 500,
             color_by: ColorBy::Damage,
             skin_ratio: 0.2,
-            steady_from: 0.3,
+            steady: SteadySpec::default(),
         }
     }
 }
@@ -679,6 +706,12 @@ impl SceneFile {
                     self.scene.dimension
                 )));
             }
+            if material.material.damping != self.scene.damping {
+                self.warnings.push(format!(
+                    "the scene's damping {} is not the {} that material \"{name}\" ({relative}) was calibrated under: its strengths hold under that damping, and cutting forces can differ many times (docs/validation.md)",
+                    self.scene.damping, material.material.damping
+                ));
+            }
             let (r_min, r_max) = material.radius_range();
             let gap = material.material.bond_gap;
             for (k, sp) in self.scene.specimens.iter_mut().enumerate() {
@@ -801,13 +834,6 @@ impl SceneFile {
             if let Some(fix) = fix {
                 return Err(self.error_at("shape", s.specimens.len() + k, fix.into()));
             }
-        }
-        if !(0.0..1.0).contains(&s.output.steady_from) {
-            return Err(self.error_at(
-                "steady_from",
-                0,
-                format!("steady_from = {} must lie in [0, 1)", s.output.steady_from),
-            ));
         }
         for (k, w) in s.walls.iter().enumerate() {
             if w.normal.length() == 0.0 {

@@ -406,6 +406,9 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
     let steps = match scene.time.end {
         EndSpec::Steps(n) => n,
         EndSpec::Seconds(t) => crate::scene::checks::steps_for(file, t.0, setup.dt)?,
+        EndSpec::Travel(d) => {
+            crate::scene::checks::steps_for(file, d.0 / first_tool_speed(file)?, setup.dt)?
+        }
     };
     let tool_placements = crate::scene::checks::check_placement(file, &setup)?;
     Ok(Prepared {
@@ -417,6 +420,39 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
         steps,
         material_names,
     })
+}
+
+/// The speed of the first tool's reference point at the start (m/s), for `end: Travel(d)`.
+fn first_tool_speed(file: &SceneFile) -> Result<f64, SceneError> {
+    let refuse = |why: &str| {
+        file.error_at(
+            "Travel",
+            0,
+            format!("end: Travel(d) {why}; give the end as Seconds(t) instead"),
+        )
+    };
+    let tool = file
+        .scene
+        .tools
+        .first()
+        .ok_or_else(|| refuse("needs a tool"))?;
+    let speed = match tool.motion {
+        MotionSpec::Translate { velocity } | MotionSpec::Roll { velocity, .. } => velocity.length(),
+        MotionSpec::Rotate {
+            center,
+            axis,
+            omega,
+            swing,
+        } => (omega * axis.normalize_or_zero().cross(tool.position - center) + swing).length(),
+    };
+    if speed > 0.0 && speed.is_finite() {
+        Ok(speed)
+    } else {
+        Err(refuse(&format!(
+            "needs a moving tool: \"{}\" stands still",
+            tool.name
+        )))
+    }
 }
 
 /// A scene's simulation ready to step: [`prepare`]d, with every physics its sections ask for

@@ -118,6 +118,42 @@ fn time_span(points: &[(f64, f64)]) -> (f64, f64) {
     (0.0, x1)
 }
 
+/// Where the table's steady cut lies, and how the low-passed peak was filtered.
+fn steady_caption(engagement: &Value) -> String {
+    let get = |k: &str| engagement[k].as_f64().unwrap_or(f64::NAN);
+    if engagement.is_null() {
+        return "<p>The tool never touched the rock.</p>\n".into();
+    }
+    let start = format!(
+        "first contact at {}; start-up transient over {} of travel",
+        num(get("first_contact_s") * 1e3, "ms"),
+        num(get("transient_travel_m") * 1e3, "mm"),
+    );
+    if engagement["steady_from_s"].is_null() {
+        return format!(
+            "<p>{start}. <b>No steady cut</b>: the run ends before the tool is fully engaged \
+             and settled; run it longer.</p>\n"
+        );
+    }
+    format!(
+        "<p>{start}. Steady cut {}–{} ({} of travel at {}, {} particles touching the tool on \
+         average); low-passed at {} (speed / {}). Rule: docs/validation.md.</p>\n",
+        num(get("steady_from_s") * 1e3, "ms"),
+        num(get("steady_to_s") * 1e3, "ms"),
+        num(get("steady_travel_m") * 1e3, "mm"),
+        num(get("speed_m_per_s"), "m/s"),
+        num(get("mean_contacts"), ""),
+        num(get("lowpass_cutoff_hz"), "Hz"),
+        num(
+            engagement["rule"]["lowpass_wavelength_m"]
+                .as_f64()
+                .unwrap_or(f64::NAN)
+                * 1e3,
+            "mm"
+        ),
+    )
+}
+
 fn figure(svg: String, caption: &str) -> String {
     format!("<figure>{svg}<figcaption>{caption}</figcaption></figure>\n")
 }
@@ -303,6 +339,16 @@ impl Run {
                     series("side", c.points("t", "side", (1e3, 1e-3)), GREEN),
                 ];
                 let span = time_span(&lines[0].points);
+                let at = |k: &str| tool["engagement"][k].as_f64();
+                let steady_mean = |c: usize| tool["components"][c]["steady"]["mean_n"].as_f64();
+                if let (Some(from), Some(to)) = (at("steady_from_s"), at("steady_to_s")) {
+                    for (c, label, color) in [(0, "cutting", BLUE), (1, "normal", RED)] {
+                        if let Some(mean) = steady_mean(c) {
+                            let label = format!("steady mean {label}");
+                            lines.push(level(&label, mean * 1e-3, (from * 1e3, to * 1e3), color));
+                        }
+                    }
+                }
                 for (component, value) in refs {
                     if let Some(v) = value.and_then(|v| self.on_run_scale(v)) {
                         lines.push(level(
@@ -321,7 +367,7 @@ impl Run {
                 };
                 html.push_str(&figure(
                     plot.svg(),
-                    "Force of the rock on the tool along its cutting direction (the motion), normal to it (thrust) and sideways; grey: the reference values.",
+                    "Force of the rock on the tool along its cutting direction (the motion), normal to it (thrust) and sideways; the level lines span the steady cut at its mean; grey: the reference values.",
                 ));
             }
             if let Some(c) = Columns::read(&self.dir.join(format!("forces_{name}.csv"))) {
@@ -354,35 +400,37 @@ impl Run {
             format!("<th>steady mean × {}</th>", num(w * 1e3, "mm"))
         });
         let mut html = format!(
-            "<table><tr><th>tool {}</th><th>mean</th><th>steady mean</th><th>peak</th><th>std</th>{over_width}<th>reference</th></tr>\n",
+            "<table><tr><th>tool {}</th><th>steady mean</th><th>std</th><th>95th percentile</th><th>low-passed peak</th><th>peak of the run</th>{over_width}<th>reference</th></tr>\n",
             escape(tool["name"].as_str().unwrap_or("tool"))
         );
         for c in tool["components"].as_array().into_iter().flatten() {
             let component = c["component"].as_str().unwrap_or("");
-            let get = |k: &str| c[k].as_f64().unwrap_or(f64::NAN);
+            let get = |k: &str| c.pointer(k).and_then(Value::as_f64).unwrap_or(f64::NAN);
             let reference = refs
                 .iter()
                 .find(|(n, _)| *n == component)
                 .and_then(|(_, v)| *v)
                 .map_or("–".into(), |v| num(v, "N"));
             let times_width = width.map_or(String::new(), |w| {
-                format!("<td>{}</td>", num(get("steady_mean_n") * w, "N"))
+                format!("<td>{}</td>", num(get("/steady/mean_n") * w, "N"))
             });
             let _ = writeln!(
                 html,
-                "<tr><th>{component}</th><td>{}</td><td>{}</td><td>{}</td><td>{}</td>{times_width}<td>{reference}</td></tr>",
-                num(get("mean_n"), unit),
-                num(get("steady_mean_n"), unit),
-                num(get("peak_n"), unit),
-                num(get("std_n"), unit)
+                "<tr><th>{component}</th><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>{times_width}<td>{reference}</td></tr>",
+                num(get("/steady/mean_n"), unit),
+                num(get("/steady/std_n"), unit),
+                num(get("/steady/p95_n"), unit),
+                num(get("/steady/lowpass_peak_n"), unit),
+                num(get("/run_peak_n"), unit)
             );
         }
         let work_unit = if self.per_metre() { "J/m" } else { "J" };
         let _ = writeln!(
             html,
-            "<tr><th>work</th><td colspan=\"6\">{}</td></tr></table>",
+            "<tr><th>work</th><td colspan=\"7\">{}</td></tr></table>",
             num(tool["work_j"].as_f64().unwrap_or(f64::NAN), work_unit)
         );
+        html.push_str(&steady_caption(&tool["engagement"]));
         html
     }
 
