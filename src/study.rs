@@ -172,8 +172,9 @@ impl Case {
             .zip(self.parsed_settings().ok())
             .and_then(|(text, settings)| crate::scene::edit::apply_all(&text, &settings).ok());
         let ran = std::fs::read_to_string(case_dir.join("scene.ron")).ok();
-        expected.is_some()
-            && ran == expected
+        expected
+            .zip(ran)
+            .is_some_and(|(expected, ran)| same_values(&expected, &ran))
             && read_summary(&case_dir).is_some_and(|s| s["completed"] == Value::Bool(true))
     }
 
@@ -195,6 +196,49 @@ impl Case {
 }
 
 /// `bytes` into `dir/name`, the folder made if needed ([`write_files_into`]).
+/// Whether two scene texts hold the same values: comments and layout aside (a comment edited in
+/// the scene does not make its finished cases run again).
+fn same_values(a: &str, b: &str) -> bool {
+    without_comments_and_spaces(a) == without_comments_and_spaces(b)
+}
+
+/// RON text without its `//` and `/* */` comments, trailing commas and the whitespace outside
+/// strings.
+fn without_comments_and_spaces(text: &str) -> String {
+    let (mut out, mut chars, mut quoted) = (String::new(), text.chars().peekable(), false);
+    while let Some(c) = chars.next() {
+        match c {
+            '"' => {
+                quoted = !quoted;
+                out.push(c);
+            }
+            '\\' if quoted => {
+                out.push(c);
+                out.extend(chars.next());
+            }
+            '/' if !quoted && chars.peek() == Some(&'/') => {
+                chars.by_ref().find(|&c| c == '\n');
+            }
+            '/' if !quoted && chars.peek() == Some(&'*') => {
+                chars.next();
+                let mut last = ' ';
+                chars
+                    .by_ref()
+                    .find(|&c| std::mem::replace(&mut last, c) == '*' && c == '/');
+            }
+            c if c.is_whitespace() && !quoted => {}
+            ')' | ']' | '}' if !quoted => {
+                if out.ends_with(',') {
+                    out.pop();
+                }
+                out.push(c);
+            }
+            c => out.push(c),
+        }
+    }
+    out
+}
+
 fn write_in(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), AppError> {
     write_files_into(dir, &[(name, bytes.to_vec())])
 }
@@ -389,7 +433,11 @@ pub struct Row {
 
 /// The results tabulated and plotted: column name, plot axis label, and how it is read from a
 /// run's `summary.json` (sums and maxima over the scene's tools).
-pub const METRICS: [(&str, &str); 8] = [
+pub const METRICS: [(&str, &str); 9] = [
+    (
+        "mean_cutting_force_n",
+        "mean cutting force over the run (N)",
+    ),
     ("steady_cutting_force_n", "steady mean cutting force (N)"),
     ("steady_normal_force_n", "steady mean normal force (N)"),
     (
@@ -429,6 +477,7 @@ fn metrics_of(summary: &Value) -> Vec<Option<f64>> {
     let sum = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum());
     let max = |v: Vec<f64>| v.into_iter().reduce(f64::max);
     vec![
+        sum(cutting("/run_mean_n")),
         sum(cutting("/steady/mean_n")),
         sum(of("normal", "/steady/mean_n")),
         max(cutting("/steady/p95_n")),
@@ -631,6 +680,18 @@ impl Table {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scenes_differing_in_comments_only_hold_the_same_values() {
+        let a =
+            "Scene(name: \"a\", dimension: D2, damping: Local(coefficient: 0.7), v: (1.0, 0.0))";
+        let b = "// a comment\nScene(\n    name: \"a\", // here too\n    dimension: D2,\n    damping: Local(coefficient: 0.7),\n    v: (1.0, 0.0),\n)";
+        assert!(same_values(a, b));
+        assert!(!same_values(a, &a.replace("1.0", "2.0")));
+        assert!(!same_values(a, &a.replace("D2", "D3")));
+        assert!(!same_values(a, &a.replace("\"a\"", "\"a b\"")));
+        assert!(same_values(a, &format!("/* a\nblock */{a}")));
+    }
 
     #[test]
     fn values_split_outside_brackets() {

@@ -134,7 +134,7 @@ fn a_study_runs_its_cases_skips_them_when_rerun_and_collects_a_slurm_study() {
         "status",
         "tools.pick.position",
         "mean_cutting_force_n",
-        "peak_cutting_force_n",
+        "run_peak_cutting_force_n",
     ] {
         assert_eq!(column(&collected, name), column(&rows, name), "{name}");
     }
