@@ -12,6 +12,9 @@ use rockcut::scene::setup::ready;
 use rockcut::scene::SceneFile;
 use rockcut_systems::Simulation;
 
+/// The pick scenes cut at 1–2 m/s; at 10 m/s a few thousand steps already break bonds.
+const FAST: &str = "tools.pick.motion.velocity=(10.0, 0.0, 0.0)";
+
 fn simulation(scene: &str, settings: &[&str]) -> Simulation {
     let settings: Vec<Setting> = settings.iter().map(|s| s.parse().unwrap()).collect();
     let file = SceneFile::load_with(Path::new(scene), &settings).unwrap();
@@ -53,7 +56,7 @@ fn restored_steps_alike(scene: &str, settings: &[&str], at: u64, total: u64) {
 
 #[test]
 fn a_restored_2d_cut_with_heat_and_wear_steps_as_the_original() {
-    restored_steps_alike("scenes/pick_cut_2d.ron", &[], 6_000, 9_000);
+    restored_steps_alike("scenes/pick_cut_2d.ron", &[FAST], 6_000, 9_000);
 }
 
 #[test]
@@ -65,7 +68,7 @@ fn a_restored_2d_cut_with_an_element_tool_steps_as_the_original() {
 fn a_restored_3d_cut_with_heat_steps_as_the_original() {
     restored_steps_alike(
         "scenes/pick_cut_3d.ron",
-        &["tools.pick.position=(-0.0008, 0.024, 0.015)"],
+        &["tools.pick.position=(-0.0008, 0.024, 0.015)", FAST],
         1_500,
         2_500,
     );
@@ -187,14 +190,14 @@ fn killed_and_resumed_run_ends_alike(scene: &str, settings: &[&str], steps: u64)
 
 #[test]
 fn a_killed_2d_cut_resumes_to_the_uninterrupted_result() {
-    killed_and_resumed_run_ends_alike("scenes/pick_cut_2d.ron", &[], 24_000);
+    killed_and_resumed_run_ends_alike("scenes/pick_cut_2d.ron", &[FAST], 24_000);
 }
 
 #[test]
 fn a_killed_3d_cut_resumes_to_the_uninterrupted_result() {
     killed_and_resumed_run_ends_alike(
         "scenes/pick_cut_3d.ron",
-        &["tools.pick.position=(-0.0008, 0.024, 0.015)"],
+        &["tools.pick.position=(-0.0008, 0.024, 0.015)", FAST],
         3_000,
     );
 }
@@ -247,8 +250,10 @@ fn a_checkpoint_of_another_format_is_refused_with_what_to_do() {
         .unwrap();
     let err = String::from_utf8_lossy(&refused.stderr);
     assert!(!refused.status.success());
+    let format = rockcut::run::checkpoint_file::CHECKPOINT_FORMAT;
     assert!(
-        err.contains("checkpoint format 2") && err.contains("reads format 1"),
+        err.contains(&format!("checkpoint format {}", format + 1))
+            && err.contains(&format!("reads format {format}")),
         "{err}"
     );
 }

@@ -30,9 +30,14 @@ fn f64s(buffer: &IOBuffer) -> Vec<f64> {
     }
 }
 
+/// Runs `scene` for `steps` with its pick at 10 m/s (the scenes cut at 1–2 m/s; at 10 m/s a few
+/// thousand steps already break bonds), a VTK frame every `every` steps.
 fn export(scene: &str, steps: u64, every: u64) -> (tempfile::TempDir, serde_json::Value) {
     let dir = tempfile::tempdir().unwrap();
-    let file = SceneFile::load(Path::new(scene)).unwrap();
+    let fast = "tools.pick.motion.velocity=(10.0, 0.0, 0.0)"
+        .parse()
+        .unwrap();
+    let file = SceneFile::load_with(Path::new(scene), &[fast]).unwrap();
     let opts = RunOptions {
         out: dir.path().to_owned(),
         steps: Some(steps),

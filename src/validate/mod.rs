@@ -283,32 +283,37 @@ fn theories(kind: Kind, d: f64) -> Option<[f64; 2]> {
 }
 
 /// The highest speed up to which the steady cutting and normal forces and the specific
-/// energy all stay within 10 % of their values at the lowest speed.
+/// energy all stay within 10 % of their values at the lowest speed, and the same for the two
+/// forces alone (the specific energy, work over detached volume, includes the entry).
 fn quasi_static_finding(points: &[Point]) -> String {
     let Some(slowest) = points.first() else {
         return String::new();
     };
     let close = |a: f64, b: f64| (a - b).abs() <= 0.1 * b.abs();
-    let within: Vec<&Point> = points
-        .iter()
-        .take_while(|p| {
-            close(p.cutting, slowest.cutting)
-                && close(p.normal, slowest.normal)
-                && close(p.energy, slowest.energy)
-        })
-        .collect();
-    match within.last() {
-        Some(p) if within.len() > 1 => format!(
-            "Quasi-static up to **{} m/s**: cutting and normal force and specific energy stay \
-             within 10 % of their values at {} m/s.",
-            p.x, slowest.x
-        ),
-        _ => format!(
-            "**No quasi-static range found**: already the second speed changes a result by more \
-             than 10 % from its value at {} m/s.",
+    let forces_close =
+        |p: &Point| close(p.cutting, slowest.cutting) && close(p.normal, slowest.normal);
+    let limit = |within: &dyn Fn(&Point) -> bool| -> Option<f64> {
+        let n = points.iter().take_while(|p| within(p)).count();
+        (n > 1).then(|| points[n - 1].x)
+    };
+    let say = |what: &str, limit: Option<f64>| match limit {
+        Some(v) => format!(
+            "{what} stay within 10 % of their values at {} m/s up to **{v} m/s**.",
             slowest.x
         ),
-    }
+        None => format!(
+            "{what}: **no quasi-static range** — already {} m/s changes one by more than 10 % \
+             from its value at {} m/s.",
+            points.get(1).map_or(f64::NAN, |p| p.x),
+            slowest.x
+        ),
+    };
+    let all = limit(&|p: &Point| forces_close(p) && close(p.energy, slowest.energy));
+    format!(
+        "{} {}",
+        say("Cutting force, normal force and specific energy", all),
+        say("The two forces alone", limit(&forces_close))
+    )
 }
 
 /// The fitted exponent of the steady cutting force against depth, beside the theory's.
