@@ -29,6 +29,9 @@ pub struct Sweep {
     value: fn(f64) -> String,
     /// The packing seeds each x runs with: the results are their means, with the scatter.
     seeds: &'static [u64],
+    /// Settings every case runs with: a sharp pick (no wear) as the theories assume, and no heat
+    /// where it only costs time (it does not act on the mechanics without wear).
+    fixed: &'static [(&'static str, &'static str)],
     kind: Kind,
 }
 
@@ -52,6 +55,7 @@ pub const SWEEPS: [Sweep; 4] = [
         x_label: "cutting speed (m/s)",
         value: |v| format!("({v:?}, 0.0, 0.0)"),
         seeds: &[11, 12, 13],
+        fixed: SHARP_2D,
         kind: Kind::Speed,
     },
     Sweep {
@@ -63,6 +67,7 @@ pub const SWEEPS: [Sweep; 4] = [
         x_label: "depth of cut (mm)",
         value: |d| format!("(-0.002, {:?}, 0.0)", round(0.040 - d * 1e-3)),
         seeds: &[11, 12, 13],
+        fixed: SHARP_2D,
         kind: Kind::Depth2d,
     },
     Sweep {
@@ -74,6 +79,7 @@ pub const SWEEPS: [Sweep; 4] = [
         x_label: "cutting speed (m/s)",
         value: |v| format!("({v:?}, 0.0, 0.0)"),
         seeds: &[4],
+        fixed: &[],
         kind: Kind::Speed,
     },
     Sweep {
@@ -85,9 +91,13 @@ pub const SWEEPS: [Sweep; 4] = [
         x_label: "depth of cut (mm)",
         value: |d| format!("(-0.002, {:?}, 0.015)", round(0.030 - d * 1e-3)),
         seeds: &[4],
+        fixed: &[],
         kind: Kind::Depth3d,
     },
 ];
+
+/// `pick_cut_2d` wears its pick; `pick_cut_3d` has no wear section.
+const SHARP_2D: &[(&str, &str)] = &[("wear", "None"), ("heat", "None")];
 
 /// `x` to 0.1 µm, so that the scene value reads as typed (0.032, not 0.031999999999999994).
 fn round(x: f64) -> f64 {
@@ -136,7 +146,7 @@ pub fn validate(
         .filter(|s| only.is_empty() || only.iter().any(|n| n == s.name))
     {
         let scene = scenes.join(sweep.scene);
-        let varies = vec![
+        let mut varies = vec![
             Vary {
                 field: sweep.field.into(),
                 values: sweep.xs.iter().map(|&x| (sweep.value)(x)).collect(),
@@ -146,6 +156,10 @@ pub fn validate(
                 values: sweep.seeds.iter().map(u64::to_string).collect(),
             },
         ];
+        varies.extend(sweep.fixed.iter().map(|(field, value)| Vary {
+            field: (*field).into(),
+            values: vec![(*value).into()],
+        }));
         let study = Study::plan(&scene, varies)?;
         let table = run_study(&study, &out.join(sweep.name), jobs, threads)?;
         let points = points_of(sweep, &table);
@@ -209,7 +223,7 @@ fn section(sweep: &Sweep, scene: &Path, points: &[Point]) -> String {
         "N"
     };
     let mut s = format!(
-        "## {}\n\n`{}` with {} = {}, each with the packing seeds {:?} (means over the seeds; \
+        "## {}\n\n`{}` with {} = {}, each with the packing seeds {:?}{} (means over the seeds; \
          the cases are those of `rockcut study {} --vary {}=… --vary specimens.0.packing.seed=…`).\n\n\
          ![{}]({})\n\n",
         sweep.name,
@@ -222,6 +236,11 @@ fn section(sweep: &Sweep, scene: &Path, points: &[Point]) -> String {
             .collect::<Vec<_>>()
             .join(", "),
         sweep.seeds,
+        sweep
+            .fixed
+            .iter()
+            .map(|(f, v)| format!(", {f} = {v}"))
+            .collect::<String>(),
         scene.display(),
         sweep.field,
         sweep.name,
