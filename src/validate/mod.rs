@@ -67,7 +67,12 @@ pub const SWEEPS: [Sweep; 4] = [
         x_label: "depth of cut (mm)",
         value: |d| format!("(-0.002, {:?}, 0.0)", round(0.040 - d * 1e-3)),
         seeds: &[11, 12, 13],
-        fixed: SHARP_2D,
+        // At 1 m/s rather than the scene's quasi-static 0.25 m/s: four times cheaper.
+        fixed: &[
+            ("wear", "None"),
+            ("heat", "None"),
+            ("tools.pick.motion.velocity", "(1.0, 0.0, 0.0)"),
+        ],
         kind: Kind::Depth2d,
     },
     Sweep {
