@@ -11,6 +11,7 @@ use glam::{DQuat, DVec3};
 use serde::Serialize;
 
 use rockcut_systems::benchmark::{block_particles, bonded_block, R_MAX};
+use rockcut_systems::bond_moments::{combined_time_step, rotation_time_step, BondMomentPhysics};
 use rockcut_systems::heat::exposure::exposed_areas;
 use rockcut_systems::heat::{
     thermal_step, tool_contact_heat, wall_contact_heat, HeatLedger, HeatParameters, HeatPlugin,
@@ -63,6 +64,8 @@ pub struct BenchPlan {
     pub scene_steps: usize,
     /// Also measure the cost of a tool, heat and Rerun logging (a few minutes more).
     pub overheads: bool,
+    /// Radius ratios of bond moments to time each block with, besides the paper's bond law.
+    pub moments: Vec<f64>,
 }
 
 /// The shipped scenes that cut rock, at the scale the paper's scenes are quick (`*_quick`) and
@@ -111,6 +114,22 @@ pub fn scene_list(choice: &[String]) -> Vec<PathBuf> {
             path => vec![PathBuf::from(path)],
         })
         .collect()
+}
+
+/// The block of `setup` with bonds carrying moments of radius ratio `ratio`, at half the
+/// critical step they leave.
+fn with_moments(setup: &AssemblySetup, ratio: f64) -> Simulation {
+    let plugin = BondMomentPhysics {
+        radius_ratio: vec![ratio; setup.materials.list.len()],
+        moment_contribution: vec![1.0; setup.materials.list.len()],
+    };
+    let sections = plugin.moments_of(setup.dimension, &setup.particles, &setup.bonds);
+    let rotation = rotation_time_step(setup.dimension, &setup.particles, &sections, &setup.bonds);
+    let mut setup = setup.clone();
+    setup.dt = 0.5 * combined_time_step(setup.critical_time_step(), rotation);
+    let mut sim = Simulation::new(setup);
+    sim.add_physics(plugin);
+    sim
 }
 
 /// Steps per second of `sim`: the best of five batches of `steps`/5 steps after a short
@@ -242,12 +261,19 @@ pub fn run(plan: &BenchPlan, json: bool) -> Result<(), AppError> {
                 if plan.overheads && gap == plan.gaps[0] {
                     notes.extend(overhead_notes(&setup, most)?);
                 }
+                let steps = (2.0e7 / setup.particles.len() as f64).clamp(20.0, 2000.0) as usize;
                 for &t in &plan.threads {
                     let mut sim = Simulation::new(setup.clone());
-                    let steps = (2.0e7 / setup.particles.len() as f64).clamp(20.0, 2000.0) as usize;
                     let row = measure("block", &mut sim, t, steps, Some(gap), Vec::new())?;
                     say(line(&row));
                     rows.push(row);
+                    for &ratio in &plan.moments {
+                        let mut sim = with_moments(&setup, ratio);
+                        let physics = vec![format!("moments {ratio}")];
+                        let row = measure("block", &mut sim, t, steps, Some(gap), physics)?;
+                        say(line(&row));
+                        rows.push(row);
+                    }
                 }
             }
         }

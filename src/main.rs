@@ -355,6 +355,9 @@ struct BenchArgs {
     /// Also measure the cost of a tool, of heat and of Rerun logging on the block.
     #[arg(long)]
     overheads: bool,
+    /// Also time each block with bonds carrying moments of these radius ratios (e.g. 1.0).
+    #[arg(long, value_delimiter = ',')]
+    moments: Vec<f64>,
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -884,6 +887,7 @@ fn bench_command(args: BenchArgs) -> Result<(), AppError> {
         scenes,
         scene_steps,
         overheads,
+        moments,
     } = args;
     rockcut::bench::run(
         &rockcut::bench::BenchPlan {
@@ -893,6 +897,7 @@ fn bench_command(args: BenchArgs) -> Result<(), AppError> {
             scenes: rockcut::bench::scene_list(&scenes),
             scene_steps,
             overheads,
+            moments,
         },
         json,
     )

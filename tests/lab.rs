@@ -426,3 +426,48 @@ fn a_balanced_calibration_splits_an_unreachable_ratio_between_the_strengths() {
         "sigma_c {c:.3} x sigma_t {t:.3} of target"
     );
 }
+
+/// The same 2D material with bonds carrying moments (`micro.moments`).
+fn with_moments(radius_ratio: f64, beta: f64) -> Result<MaterialFile, rockcut::scene::SceneError> {
+    let text = format!(
+        "RockMaterial(name: \"small\", dimension: D2,
+           micro: (density: 2650.0, kn: 1e10, kt: 2e9, rn: 3e4, rt: 6e4, friction: 0.5,
+                   moments: (radius_ratio: {radius_ratio}, moment_contribution: {beta})),
+           packing: Random(r_min: 1.0e-3, r_max: 1.5e-3, seed: 2))"
+    );
+    MaterialFile::parse(Path::new("small.ron"), text)
+}
+
+/// A material file's moments survive writing and reading it again, and a table made with the
+/// paper's bond law is refused for a material whose bonds carry moments, naming both laws.
+#[test]
+fn bond_moments_are_written_with_the_material_and_their_table_must_match() {
+    let file = with_moments(0.8, 0.25).expect("valid material");
+    let text = rockcut::scene::material_file::to_ron(&file.material, "written by a test");
+    let again = MaterialFile::parse(Path::new("again.ron"), text).expect("written file parses");
+    let m = again.material.micro.moments.expect("moments kept");
+    assert_eq!((m.radius_ratio.0, m.moment_contribution.0), (0.8, 0.25));
+
+    let (table, _) = gap_005_table_and_base(0.125);
+    let mut base = again.material;
+    base.bond_gap = rockcut::scene::NonNegative(0.05);
+    let request = sandstone_request(0.03, 1);
+    let err = calibrate(&base, &table, &request, &AtomicBool::new(false), |_| {}).unwrap_err();
+    assert!(
+        err.0.contains("the paper's bond law")
+            && err.0.contains("radius_ratio 0.8")
+            && err.0.contains("rockcut sweep"),
+        "{}",
+        err.0
+    );
+}
+
+/// A bond wider than its particle is refused with the range and the way back to the paper's law.
+#[test]
+fn a_bond_radius_ratio_above_one_is_refused() {
+    let err = with_moments(1.5, 1.0).unwrap_err().to_string();
+    assert!(
+        err.contains("small.ron") && err.contains("(0, 1]") && err.contains("remove `moments`"),
+        "{err}"
+    );
+}

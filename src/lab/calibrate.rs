@@ -84,6 +84,12 @@ pub struct Relationships {
     pub r_max_m: f64,
     pub seed: u64,
     pub bond_gap: f64,
+    /// The bonds' moment radius ratio λ (`micro.moments`); 0: the paper's bond law, no moments.
+    #[serde(default)]
+    pub moment_radius_ratio: f64,
+    /// Their moment-contribution factor β (1 without moments).
+    #[serde(default = "full_contribution")]
+    pub moment_contribution: f64,
     pub friction: f64,
     pub damping: String,
     pub strain_rate_per_s: f64,
@@ -98,6 +104,11 @@ pub struct Relationships {
     #[serde(default = "one_specimen")]
     pub strength_specimens: usize,
     pub strength: Vec<StrengthRow>,
+}
+
+/// Tables written before bonds carried moments: the paper's law.
+fn full_contribution() -> f64 {
+    1.0
 }
 
 /// Tables written before series of specimens hold one specimen per row.
@@ -314,6 +325,16 @@ fn in_memory(material: RockMaterial) -> MaterialFile {
     }
 }
 
+/// λ of the material's moment-carrying bonds, 0 without moments.
+fn moment_radius_ratio(m: &RockMaterial) -> f64 {
+    m.micro.moments.map_or(0.0, |s| s.radius_ratio.0)
+}
+
+/// β of the material's moment-carrying bonds (1 without moments, where it has no effect).
+fn moment_contribution(m: &RockMaterial) -> f64 {
+    m.micro.moments.map_or(1.0, |s| s.moment_contribution.0)
+}
+
 fn with_micro(base: &RockMaterial, kn: f64, kt: f64, rn: f64, rt: f64) -> RockMaterial {
     let mut m = base.clone();
     m.micro.kn = Positive(kn);
@@ -516,6 +537,8 @@ pub fn sweep(
         r_max_m: r_max,
         seed,
         bond_gap: base.bond_gap.0,
+        moment_radius_ratio: moment_radius_ratio(base),
+        moment_contribution: moment_contribution(base),
         friction: base.micro.friction.0,
         damping: format!("{:?}", base.damping.to_damping()),
         strain_rate_per_s: l.strain_rate,
@@ -650,6 +673,26 @@ pub fn calibrate(
         return Err(AppError(format!(
             "the relationships table was made with bond_gap {} but the material has bond_gap {}: the relationships depend on the bond network; make a table for this material with `rockcut sweep` or pick one of the same bond gap",
             table.bond_gap, base.bond_gap.0
+        )));
+    }
+    let (table_law, base_law) = (
+        (table.moment_radius_ratio, table.moment_contribution),
+        (moment_radius_ratio(base), moment_contribution(base)),
+    );
+    let differ = (table_law.0 - base_law.0).abs() > 1e-9
+        || (table_law.0 > 0.0 && (table_law.1 - base_law.1).abs() > 1e-9);
+    if differ {
+        let law = |(l, b): (f64, f64)| {
+            if l > 0.0 {
+                format!("bonds carrying moments (radius_ratio {l}, moment_contribution {b})")
+            } else {
+                "the paper's bond law (no moments)".to_owned()
+            }
+        };
+        return Err(AppError(format!(
+            "the relationships table was made with {} but the material has {}: the relationships depend on the bond law; make a table for this material with `rockcut sweep` or pick one made with the same moments",
+            law(table_law),
+            law(base_law)
         )));
     }
     let t = request.target;

@@ -453,7 +453,7 @@ pub fn run_lab(
     let packing = prepared.packings[0];
     let dt = prepared.setup.dt;
     let strain_rate = material.lab.strain_rate;
-    let mut sim = Simulation::new(prepared.setup);
+    let mut sim = crate::scene::setup::simulation(prepared.setup, prepared.bond_moments);
     let gauges =
         (test == LabTest::Ucs).then(|| Gauges::new(sim.particles(), &spec, material.dimension));
     if gauges.as_ref().is_some_and(|g| !g.usable()) {

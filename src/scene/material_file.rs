@@ -227,7 +227,7 @@ pub fn to_ron(m: &RockMaterial, header: &str) -> String {
     });
     let comment: String = header.lines().map(|l| format!("// {l}\n")).collect();
     format!(
-        "{comment}RockMaterial(\n    name: \"{name}\",\n    dimension: {dim:?},\n    micro: (\n        density: {density:?},   // kg/m³\n        kn: {kn:e},   // {stiffness}\n        kt: {kt:e},   // {stiffness}\n        rn: {rn:e},   // {strength}\n        rt: {rt:e},   // {strength}\n        friction: {friction:?},\n    ),\n    packing: {packing},   // m\n    bond_gap: {gap:?},\n    damping: {damping},\n    lab: (\n        ucs_width: {uw:?},   // m\n        ucs_height: {uh:?},   // m (0: twice the width)\n        brazilian_diameter: {bd:?},   // m\n        brazilian_thickness: {bt:?},   // m (3D; 0: half the diameter)\n        strain_rate: {rate:?},   // 1/s\n        stop_fraction: {stop:?},\n        specimens: {specimens},\n    ),\n{measured}{thermal})\n",
+        "{comment}RockMaterial(\n    name: \"{name}\",\n    dimension: {dim:?},\n    micro: (\n        density: {density:?},   // kg/m³\n        kn: {kn:e},   // {stiffness}\n        kt: {kt:e},   // {stiffness}\n        rn: {rn:e},   // {strength}\n        rt: {rt:e},   // {strength}\n        friction: {friction:?},\n{moments}    ),\n    packing: {packing},   // m\n    bond_gap: {gap:?},\n    damping: {damping},\n    lab: (\n        ucs_width: {uw:?},   // m\n        ucs_height: {uh:?},   // m (0: twice the width)\n        brazilian_diameter: {bd:?},   // m\n        brazilian_thickness: {bt:?},   // m (3D; 0: half the diameter)\n        strain_rate: {rate:?},   // 1/s\n        stop_fraction: {stop:?},\n        specimens: {specimens},\n    ),\n{measured}{thermal})\n",
         name = m.name,
         dim = m.dimension,
         density = micro.density.0,
@@ -236,6 +236,10 @@ pub fn to_ron(m: &RockMaterial, header: &str) -> String {
         rn = micro.rn.0,
         rt = micro.rt.0,
         friction = micro.friction.0,
+        moments = micro.moments.map_or(String::new(), |m| format!(
+            "        // Bonds carry moments: bond radius = radius_ratio × the smaller particle's.\n        moments: (radius_ratio: {:?}, moment_contribution: {:?}),\n",
+            m.radius_ratio.0, m.moment_contribution.0
+        )),
         gap = m.bond_gap.0,
         uw = l.ucs_width,
         uh = l.ucs_height,
@@ -257,5 +261,6 @@ pub fn micro(density: f64, kn: f64, kt: f64, rn: f64, rt: f64, friction: f64) ->
         rt: Positive(rt),
         friction: NonNegative(friction),
         thermal: None,
+        moments: None,
     }
 }

@@ -170,6 +170,44 @@ pub struct MaterialSpec {
     /// Thermal properties, needed when the scene has a `heat` section.
     #[serde(default)]
     pub thermal: Option<crate::scene::heat_section::RockThermalSpec>,
+    /// Bonds that also carry bending and twisting moments (the parallel-bond style of
+    /// `rockcut_systems::bond_moments`); absent: the paper's bond law, forces only.
+    #[serde(default)]
+    pub moments: Option<MomentSpec>,
+}
+
+/// The moment-carrying bond's parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MomentSpec {
+    /// λ: the bond's radius as a fraction of the smaller particle's radius.
+    pub radius_ratio: BondRadiusRatio,
+    /// β: how much of the moment's stress counts against the bond's strength (1: the parallel
+    /// bond of Potyondy & Cundall, 0: moments stiffen but do not weaken).
+    #[serde(default = "full_contribution")]
+    pub moment_contribution: UnitFraction,
+}
+
+fn full_contribution() -> UnitFraction {
+    UnitFraction(1.0)
+}
+
+/// λ in (0, 1]: a bond no wider than its smaller particle.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(try_from = "f64")]
+pub struct BondRadiusRatio(pub f64);
+
+impl TryFrom<f64> for BondRadiusRatio {
+    type Error = String;
+    fn try_from(v: f64) -> Result<Self, String> {
+        if v > 0.0 && v <= 1.0 {
+            Ok(Self(v))
+        } else {
+            Err(format!(
+                "{v}: the bond's radius as a fraction of the smaller particle's must lie in (0, 1] (1.0 is the usual choice); remove `moments` for the paper's bond law without moments"
+            ))
+        }
+    }
 }
 
 impl MaterialSpec {

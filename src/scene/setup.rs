@@ -2,6 +2,7 @@
 
 use glam::DVec3;
 
+use rockcut_systems::bond_moments::{combined_time_step, rotation_time_step, BondMomentPhysics};
 use rockcut_systems::packing::{measure, pack, Packing, PackingStats};
 use rockcut_systems::params::{ContactLaw, Materials};
 use rockcut_systems::particles::Particles;
@@ -283,6 +284,17 @@ pub struct Prepared {
     /// Steps the scene asks for.
     pub steps: u64,
     pub material_names: Vec<String>,
+    /// The bond-moment plugin, when a material's bonds carry moments.
+    pub bond_moments: Option<BondMomentPhysics>,
+}
+
+/// The simulation of `setup` with the physics its materials ask for (bond moments).
+pub fn simulation(setup: AssemblySetup, bond_moments: Option<BondMomentPhysics>) -> Simulation {
+    let mut sim = Simulation::new(setup);
+    if let Some(moments) = bond_moments {
+        sim.add_physics(moments);
+    }
+    sim
 }
 
 pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
@@ -384,7 +396,15 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
         skin: scene.output.skin_ratio * r_min,
         dt: 0.0,
     };
-    let critical_dt = setup.critical_time_step();
+    let bond_moments = bond_moment_physics(scene);
+    let critical_dt = match &bond_moments {
+        Some(m) => {
+            let sections = m.moments_of(dim, &setup.particles, &setup.bonds);
+            let rotation = rotation_time_step(dim, &setup.particles, &sections, &setup.bonds);
+            combined_time_step(setup.critical_time_step(), rotation)
+        }
+        None => setup.critical_time_step(),
+    };
     setup.dt = match scene.time.dt {
         DtSpec::Auto { safety } => safety.0 * critical_dt,
         DtSpec::Fixed(dt) => {
@@ -419,7 +439,27 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
         critical_dt,
         steps,
         material_names,
+        bond_moments,
     })
+}
+
+/// The bond-moment plugin when a material's micro parameters ask for it (`moments`), with each
+/// material's radius ratio and moment-contribution factor (0 and 1 for the others).
+fn bond_moment_physics(scene: &crate::scene::Scene) -> Option<BondMomentPhysics> {
+    let specs: Vec<_> = scene.materials.values().map(|m| m.moments).collect();
+    specs
+        .iter()
+        .any(Option::is_some)
+        .then(|| BondMomentPhysics {
+            radius_ratio: specs
+                .iter()
+                .map(|m| m.map_or(0.0, |s| s.radius_ratio.0))
+                .collect(),
+            moment_contribution: specs
+                .iter()
+                .map(|m| m.map_or(1.0, |s| s.moment_contribution.0))
+                .collect(),
+        })
 }
 
 /// The speed of the first tool's reference point at the start (m/s), for `end: Travel(d)`.
@@ -469,7 +509,7 @@ pub struct Ready {
 
 pub fn ready(file: &SceneFile) -> Result<Ready, SceneError> {
     let prepared = prepare(file)?;
-    let mut sim = Simulation::new(prepared.setup);
+    let mut sim = simulation(prepared.setup, prepared.bond_moments);
     if let Some(elements) = element_physics(file, &sim)? {
         sim.add_physics(elements);
     }

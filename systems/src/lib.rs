@@ -7,6 +7,7 @@
 //! wall, and the resources of [`params`]; its schedule runs the [`Stage`](stages::Stage)s in order.
 
 pub mod benchmark;
+pub mod bond_moments;
 pub mod bonds;
 pub mod checkpoint;
 pub mod contacts;
