@@ -89,13 +89,13 @@ fn pure_bending_gives_kn_i_over_a_and_breaks_at_the_tensile_strength_times_i_ove
         let (kn, _) = stiffness(dim);
         let (a, i, _) = section(dim);
         let w = 20.0;
-        // Strong enough to hold for about 1000 steps.
+        // Strong enough to hold for about 1000 steps at β = 1.
         let rn = kn * LAMBDA * R * 2.0 * w * DT * 1000.5;
         let axis = match dim {
             Dimension::D2 => DVec3::Z,
             Dimension::D3 => DVec3::Y,
         };
-        let mut sim = spun_pair(dim, axis, w, rn, 1e30);
+        let mut sim = spun_pair(dim, axis, w, (rn, 1e30), beta);
         for _ in 0..100 {
             sim.step();
         }
@@ -290,4 +290,29 @@ fn without_moments_the_paper_law_is_unchanged_bit_for_bit() {
             "{dim:?}: positions differ with moments of radius 0"
         );
     }
+}
+
+/// A checkpoint keeps the bonds' accumulated rotations: a pair turned halfway to breaking,
+/// saved and restored into a fresh simulation, breaks at the same step as the original.
+#[test]
+fn a_checkpoint_keeps_the_bond_rotations() {
+    let dim = Dimension::D3;
+    let (kn, _) = stiffness(dim);
+    let w = 20.0;
+    let rn = kn * LAMBDA * R * 2.0 * w * DT * 200.5;
+    let mut original = spun_pair(dim, DVec3::Y, w, (rn, 1e30), 1.0);
+    for _ in 0..100 {
+        original.step();
+    }
+    let saved = original.checkpoint().expect("checkpoint");
+    let mut restored = spun_pair(dim, DVec3::Y, w, (rn, 1e30), 1.0);
+    assert!(restored.unregistered_types().is_empty());
+    restored.restore(&saved).expect("restore");
+    let (a, _) = turn_until_broken(&mut original, DVec3::Y, 1000);
+    let (b, _) = turn_until_broken(&mut restored, DVec3::Y, 1000);
+    assert_eq!(a, b, "steps to breaking after the checkpoint");
+    assert!(
+        (95..=105).contains(&a),
+        "broke {a} steps after the checkpoint"
+    );
 }
