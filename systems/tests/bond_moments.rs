@@ -57,11 +57,12 @@ fn spun_pair(dim: Dimension, axis: DVec3, w: f64, (rn, rt): (f64, f64), beta: f6
         radius_ratio: vec![LAMBDA],
         moment_contribution: vec![beta],
     });
-    let mut p = sim.particles_mut();
-    p.mass = vec![1e30; 2];
-    p.inertia = vec![1e30; 2];
-    p.angular_velocity = vec![-w * axis, w * axis];
-    drop(p);
+    {
+        let mut p = sim.particles_mut();
+        p.mass = vec![1e30; 2];
+        p.inertia = vec![1e30; 2];
+        p.angular_velocity = vec![-w * axis, w * axis];
+    }
     sim
 }
 
