@@ -205,9 +205,9 @@ struct CalibrateArgs {
     /// Targets, e.g. E=18.69GPa,nu=0.23,sigma_c=127.8MPa,sigma_t=12.3MPa.
     #[arg(long)]
     target: String,
-    /// Material file whose density, friction, damping, bond gap and laboratory specimens
-    /// are kept [default: density 2650 kg/m³, friction 0.5, the table's bond gap, three
-    /// specimens 48 (2D) or 24–29 (3D) mean radii wide].
+    /// Material file whose density, friction, damping, bond gap, bond moments and laboratory
+    /// specimens are kept [default: density 2650 kg/m³, friction 0.5, the table's bond gap and
+    /// moments, three specimens 48 (2D) or 24–29 (3D) mean radii wide].
     #[arg(long)]
     base: Option<PathBuf>,
     /// Relationships table [default: assets/relationships_2d.json or _3d.json].
@@ -701,7 +701,12 @@ fn calibrate_command(args: CalibrateArgs, stop: &'static AtomicBool) -> Result<(
             }
             file.material
         }
-        None => calibrate::default_base(dim, r_min, r_max, seed, table.bond_gap),
+        // Without a base: the table's bond network and bond law.
+        None => {
+            let mut base = calibrate::default_base(dim, r_min, r_max, seed, table.bond_gap);
+            base.micro.moments = table.moments();
+            base
+        }
     };
     LabOverrides {
         radii: Some((r_min, r_max)),
