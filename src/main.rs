@@ -190,6 +190,11 @@ struct SweepArgs {
     /// Rt/Rn values of the strength sweep [default: 0.25,0.5,1,2,4,8].
     #[arg(long, value_delimiter = ',')]
     rt_over_rn: Option<Vec<f64>>,
+    /// Bonds that carry moments: the radius ratio λ and, optionally, the moment-contribution
+    /// factor β (default 1), e.g. `--moments 1.0,0.4` (docs/bond_moments.md); overrides the
+    /// material's micro.moments.
+    #[arg(long, value_delimiter = ',')]
+    moments: Option<Vec<f64>>,
     #[arg(long, value_parser = at_least_one)]
     threads: Option<usize>,
 }
@@ -210,6 +215,11 @@ struct CalibrateArgs {
     /// moments, three specimens 48 (2D) or 24–29 (3D) mean radii wide].
     #[arg(long)]
     base: Option<PathBuf>,
+    /// Bonds that carry moments: the radius ratio λ and, optionally, the moment-contribution
+    /// factor β (default 1), e.g. `--moments 1.0,0.4` (docs/bond_moments.md); overrides the
+    /// base's micro.moments; the table must have been made with the same.
+    #[arg(long, value_delimiter = ',')]
+    moments: Option<Vec<f64>>,
     /// Relationships table [default: assets/relationships_2d.json or _3d.json].
     #[arg(long)]
     table: Option<PathBuf>,
@@ -625,9 +635,13 @@ fn sweep_command(args: SweepArgs, stop: &'static AtomicBool) -> Result<(), AppEr
         out,
         kt_over_kn,
         rt_over_rn,
+        moments,
         threads,
     } = args;
-    let file = MaterialFile::load(&material)?;
+    let mut file = MaterialFile::load(&material)?;
+    if let Some(values) = moments {
+        file.material.micro.moments = Some(parse_moments(&values)?);
+    }
     let mut plan = calibrate::SweepPlan::default();
     for (given, into) in [
         (kt_over_kn, &mut plan.kt_over_kn),
@@ -655,6 +669,26 @@ fn sweep_command(args: SweepArgs, stop: &'static AtomicBool) -> Result<(), AppEr
     Ok(())
 }
 
+/// `--moments λ[,β]`: bonds that carry moments.
+fn parse_moments(values: &[f64]) -> Result<rockcut::scene::MomentSpec, AppError> {
+    let refuse = |why: String| {
+        AppError(format!(
+            "--moments {}: {why}; give the radius ratio and optionally the moment-contribution factor, e.g. --moments 1.0,0.4",
+            values.iter().map(f64::to_string).collect::<Vec<_>>().join(",")
+        ))
+    };
+    let (&ratio, beta) = match values {
+        [ratio] => (ratio, 1.0),
+        [ratio, beta] => (ratio, *beta),
+        _ => return Err(refuse("one or two values".into())),
+    };
+    Ok(rockcut::scene::MomentSpec {
+        radius_ratio: rockcut::scene::BondRadiusRatio::try_from(ratio).map_err(refuse)?,
+        moment_contribution: rockcut::scene::UnitFraction::try_from(beta)
+            .map_err(|e| refuse(format!("moment_contribution {e}")))?,
+    })
+}
+
 /// `rockcut calibrate`.
 fn calibrate_command(args: CalibrateArgs, stop: &'static AtomicBool) -> Result<(), AppError> {
     let CalibrateArgs {
@@ -662,6 +696,7 @@ fn calibrate_command(args: CalibrateArgs, stop: &'static AtomicBool) -> Result<(
         radii,
         target,
         base,
+        moments,
         table,
         out,
         name,
@@ -708,6 +743,9 @@ fn calibrate_command(args: CalibrateArgs, stop: &'static AtomicBool) -> Result<(
             base
         }
     };
+    if let Some(values) = moments {
+        base.micro.moments = Some(parse_moments(&values)?);
+    }
     LabOverrides {
         radii: Some((r_min, r_max)),
         seed: Some(seed),
