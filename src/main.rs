@@ -436,6 +436,14 @@ fn check(path: &std::path::Path) -> Result<(), AppError> {
         );
     }
     println!("  bonds          {}", setup.bonds.list.len());
+    for (name, m) in &s.materials {
+        if let Some(moments) = m.moments {
+            println!(
+                "  bond moments   \"{name}\": radius ratio {}, moment contribution {} (docs/bond_moments.md)",
+                moments.radius_ratio.0, moments.moment_contribution.0
+            );
+        }
+    }
     let bytes =
         rockcut::scene::checks::bytes_per_particle(s.dimension) * setup.particles.len() as f64;
     println!(
