@@ -193,8 +193,14 @@ fn moment_step<D: Dim>(
 ) -> MomentStep {
     let (i, j) = (bond.i as usize, bond.j as usize);
     let (kt, rn, rt) = strengths;
-    let axis = D::kinematics(p, i, j);
-    let normal = axis.normal;
+    // The bond axis only: the relative velocity the bond law needed is not needed here.
+    let d = D::in_plane(p.position[j] - p.position[i]);
+    let distance = D::length_squared(d).sqrt();
+    let normal = if distance > 0.0 {
+        d / distance
+    } else {
+        DVec3::X
+    };
     let spin = D::about_normal(p.angular_velocity[j] - p.angular_velocity[i]) * dt;
     // In 2D the spin is about z, normal to every bond: all bending, no twist.
     let twist = twist + D::dot(spin, normal);
@@ -203,7 +209,7 @@ fn moment_step<D: Dim>(
     let bending_moment = bending * section.bending_stiffness;
     let twisting_moment = twist * section.twisting_stiffness;
     // Eq (1)'s forces of this step, from the same state the bond law saw.
-    let fn_tension = kn * (axis.distance - bond.rest_length);
+    let fn_tension = kn * (distance - bond.rest_length);
     let ft = kt * D::length_squared(bond.shear).sqrt();
     let tensile = fn_tension + bending_moment.length() * section.bending_lever;
     let shear = ft + twisting_moment.abs() * section.twisting_lever;
