@@ -133,7 +133,7 @@ fn interpolate(xs: &[f64], ys: &[f64], x: f64) -> f64 {
 impl Relationships {
     /// The bond moments the table was made with, as a material's `micro.moments`.
     pub fn moments(&self) -> Option<crate::scene::MomentSpec> {
-        (self.moment_radius_ratio > 0.0).then(|| crate::scene::MomentSpec {
+        (self.moment_radius_ratio > 0.0).then_some(crate::scene::MomentSpec {
             radius_ratio: crate::scene::BondRadiusRatio(self.moment_radius_ratio),
             moment_contribution: crate::scene::UnitFraction(self.moment_contribution),
         })
