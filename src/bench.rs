@@ -11,7 +11,7 @@ use glam::{DQuat, DVec3};
 use serde::Serialize;
 
 use rockcut_systems::benchmark::{block_particles, bonded_block, R_MAX};
-use rockcut_systems::bond_moments::{combined_time_step, rotation_time_step, BondMomentPhysics};
+use rockcut_systems::bond_moments::BondMomentPhysics;
 use rockcut_systems::heat::exposure::exposed_areas;
 use rockcut_systems::heat::{
     thermal_step, tool_contact_heat, wall_contact_heat, HeatLedger, HeatParameters, HeatPlugin,
@@ -123,10 +123,8 @@ fn with_moments(setup: &AssemblySetup, ratio: f64) -> Simulation {
         radius_ratio: vec![ratio; setup.materials.list.len()],
         moment_contribution: vec![1.0; setup.materials.list.len()],
     };
-    let sections = plugin.moments_of(setup.dimension, &setup.particles, &setup.bonds);
-    let rotation = rotation_time_step(setup.dimension, &setup.particles, &sections, &setup.bonds);
     let mut setup = setup.clone();
-    setup.dt = 0.5 * combined_time_step(setup.critical_time_step(), rotation);
+    setup.dt = 0.5 * plugin.critical_time_step(&setup);
     let mut sim = Simulation::new(setup);
     sim.add_physics(plugin);
     sim

@@ -106,6 +106,9 @@ pub struct LabResult {
     pub particles: usize,
     pub bonds_initial: usize,
     pub bonds_broken: usize,
+    /// Of those, the bonds broken by their moments' share of the stress (bonds that carry
+    /// moments only; null without).
+    pub bonds_broken_by_moment: Option<u64>,
     pub strain_rate_per_s: f64,
     pub platen_speed_m_per_s: f64,
     pub dt_s: f64,
@@ -630,6 +633,10 @@ pub fn run_lab(
         particles: sim.particles().len(),
         bonds_initial,
         bonds_broken: sim.bonds().broken_count(),
+        bonds_broken_by_moment: sim
+            .world
+            .get::<rockcut_systems::bond_moments::BondMoments>(sim.assembly())
+            .map(|m| m.broken_by_moment),
         strain_rate_per_s: strain_rate,
         platen_speed_m_per_s: 0.5 * strain_rate * spec.height,
         dt_s: dt,
@@ -843,13 +850,15 @@ impl LabResult {
     /// A few lines for the terminal.
     pub fn report(&self) -> String {
         let mut s = format!(
-            "{:?} test of {} ({:?}): {} particles, {} of {} bonds broken, {} steps in {:.1} s{}\n",
+            "{:?} test of {} ({:?}): {} particles, {} of {} bonds broken{}, {} steps in {:.1} s{}\n",
             self.test,
             self.material,
             self.dimension,
             self.particles,
             self.bonds_broken,
             self.bonds_initial,
+            self.bonds_broken_by_moment
+                .map_or(String::new(), |n| format!(" ({n} by their moments)")),
             self.steps,
             self.wall_seconds,
             if self.failed {

@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 
-use rockcut_systems::bond_moments::{combined_time_step, rotation_time_step, BondMomentPhysics};
+use rockcut_systems::bond_moments::BondMomentPhysics;
 use rockcut_systems::packing::{measure, pack, Packing, PackingStats};
 use rockcut_systems::params::{ContactLaw, Materials};
 use rockcut_systems::particles::Particles;
@@ -398,11 +398,7 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
     };
     let bond_moments = bond_moment_physics(scene);
     let critical_dt = match &bond_moments {
-        Some(m) => {
-            let sections = m.moments_of(dim, &setup.particles, &setup.bonds);
-            let rotation = rotation_time_step(dim, &setup.particles, &sections, &setup.bonds);
-            combined_time_step(setup.critical_time_step(), rotation)
-        }
+        Some(m) => m.critical_time_step(&setup),
         None => setup.critical_time_step(),
     };
     setup.dt = match scene.time.dt {

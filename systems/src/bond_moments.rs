@@ -31,7 +31,7 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::bonds::{Bond, Bonds};
+use crate::bonds::{Bond, BondLaw, Bonds};
 use crate::dim::{Dim, Planar, Spatial};
 use crate::interaction::apply_pair_forces;
 use crate::params::Dimension;
@@ -126,6 +126,15 @@ impl Physics for BondMomentPhysics {
 }
 
 impl BondMomentPhysics {
+    /// The critical time step of `setup` with these moments: its particles' and tools' bound
+    /// with the moments' rotational one added (see [`rotation_time_step`]).
+    pub fn critical_time_step(&self, setup: &crate::AssemblySetup) -> f64 {
+        let moments = self.moments_of(setup.dimension, &setup.particles, &setup.bonds);
+        let rotation =
+            rotation_time_step(setup.dimension, &setup.particles, &moments, &setup.bonds);
+        combined_time_step(setup.critical_time_step(), rotation)
+    }
+
     /// Each bond's section from its particles' radii and materials, and its law's kn and kt.
     pub fn moments_of(&self, dim: Dimension, p: &Particles, bonds: &Bonds) -> BondMoments {
         let sections: Vec<BondSection> = bonds
@@ -180,19 +189,14 @@ struct MomentStep {
 /// current cross-section, as the shear displacement is), computes its moment and tests the
 /// combined stresses against the strengths.
 #[inline]
-#[allow(clippy::too_many_arguments)]
 fn moment_step<D: Dim>(
     p: &Particles,
-    bond: &Bond,
+    (bond, law): (&Bond, &BondLaw),
     section: &BondSection,
-    bending: DVec3,
-    twist: f64,
-    kn: f64,
-    strengths: (f64, f64, f64),
+    (bending, twist): (DVec3, f64),
     dt: f64,
 ) -> MomentStep {
     let (i, j) = (bond.i as usize, bond.j as usize);
-    let (kt, rn, rt) = strengths;
     // The bond axis only: the relative velocity the bond law needed is not needed here.
     let d = D::in_plane(p.position[j] - p.position[i]);
     let distance = D::length_squared(d).sqrt();
@@ -209,11 +213,11 @@ fn moment_step<D: Dim>(
     let bending_moment = bending * section.bending_stiffness;
     let twisting_moment = twist * section.twisting_stiffness;
     // Eq (1)'s forces of this step, from the same state the bond law saw.
-    let fn_tension = kn * (distance - bond.rest_length);
-    let ft = kt * D::length_squared(bond.shear).sqrt();
+    let fn_tension = law.kn * (distance - bond.rest_length);
+    let ft = law.kt * D::length_squared(bond.shear).sqrt();
     let tensile = fn_tension + bending_moment.length() * section.bending_lever;
     let shear = ft + twisting_moment.abs() * section.twisting_lever;
-    if tensile > rn || shear > rt {
+    if tensile > law.rn || shear > law.rt {
         return MomentStep {
             bending: DVec3::ZERO,
             twist: 0.0,
@@ -260,16 +264,7 @@ pub fn bond_moment_forces<D: Dim>(
                     return 0;
                 }
                 let law = &laws[bond.law as usize];
-                let step = moment_step::<D>(
-                    p,
-                    bond,
-                    section,
-                    *theta_b,
-                    *theta_t,
-                    law.kn,
-                    (law.kt, law.rn, law.rt),
-                    dt,
-                );
+                let step = moment_step::<D>(p, (bond, law), section, (*theta_b, *theta_t), dt);
                 (*theta_b, *theta_t, *m) = (step.bending, step.twist, step.moment_on_i);
                 if step.intact {
                     0
