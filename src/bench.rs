@@ -443,6 +443,7 @@ pub fn tool_overhead(setup: &AssemblySetup) -> (f64, usize) {
         kn: setup.materials.list[0].kn,
         kt: setup.materials.list[0].kn,
         friction: 0.4,
+        damping_ratio: 0.0,
     };
     with_tool.tools.push((
         Tool::new(

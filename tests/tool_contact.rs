@@ -43,6 +43,7 @@ fn particle_and_cube(
         kn: KN,
         kt: KT,
         friction: mat.friction,
+        damping_ratio: 0.0,
     };
     let tool = (
         Tool::new("cube", law, motion, DVec3::ZERO, DQuat::IDENTITY),

@@ -73,6 +73,7 @@ fn row_under_particle(r: f64, x: DVec3, heated: bool) -> Simulation {
         kn: KN,
         kt: KN,
         friction: FRICTION,
+        damping_ratio: 0.0,
     };
     let tool = Tool::new(
         "row",

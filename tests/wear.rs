@@ -94,6 +94,7 @@ fn plate_under_bed(dim: Dimension, tool_c: Option<f64>, reshape: ReshapeRule) ->
         kn: KN,
         kt: KN,
         friction: FRICTION,
+        damping_ratio: 0.0,
     };
     let tool = Tool::new(
         "plate",

@@ -269,6 +269,7 @@ fn lab_scene(material: &RockMaterial, test: LabTest, spec: &Specimen) -> Scene {
         kn: material.micro.kn,
         kt: crate::scene::NonNegative(0.0),
         friction: crate::scene::NonNegative(0.0),
+        restitution: None,
     };
     Scene {
         name: format!(
@@ -292,6 +293,7 @@ fn lab_scene(material: &RockMaterial, test: LabTest, spec: &Specimen) -> Scene {
         }],
         walls: vec![platen("bottom", 0.0, 1.0), platen("top", spec.height, -1.0)],
         tools: Vec::new(),
+        supports: Vec::new(),
         time: TimeSpec {
             dt: DtSpec::Auto {
                 safety: SafetyFactor(0.5),
@@ -304,6 +306,7 @@ fn lab_scene(material: &RockMaterial, test: LabTest, spec: &Specimen) -> Scene {
         },
         heat: None,
         wear: None,
+        energy: None,
         reference: None,
     }
 }

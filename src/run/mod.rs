@@ -29,15 +29,18 @@ use crate::run::element_output::log_element_tools_to_rerun;
 use crate::run::heat_output::{record_temperatures, HeatSummary, TemperatureHistory};
 use crate::run::output::{
     clear_run_folder, record_forces, state_digest, EndState, ForceHistory, FragmentSummary,
-    ToolForceSummary, WallForceSummary,
+    ToolForceSummary, WallForceSummary, WallSeries,
 };
 use crate::run::steady_cut::SteadyRule;
 use crate::run::vtk_output::{VtkFrame, VtkSeries};
 use crate::run::wear_output::{record_wear, worn_tool_files, WearHistory, WearSummary};
+use crate::scene::energy_section::{energy_csv, EnergySummary};
 use crate::scene::setup::{ready, Ready};
+use crate::scene::supports_section::{log_supports_to_rerun, SupportSummary};
 use crate::scene::{SceneFile, SteadySpec};
 pub use crate::view::rerun_log::RerunMode;
 use crate::view::rerun_log::{attach_logger, close_stream, open_stream, RerunLogger};
+use rockcut_systems::supports::{Support, SupportLoad, SupportOrder};
 
 #[derive(Clone, Debug)]
 pub struct RunOptions {
@@ -112,6 +115,8 @@ pub struct RunSummary {
     pub packings: Vec<PackingStats>,
     pub walls: Vec<WallForceSummary>,
     pub tools: Vec<ToolForceSummary>,
+    /// The reactions of the scene's supports; empty without supports.
+    pub supports: Vec<SupportSummary>,
     pub fragments: FragmentSummary,
     /// Work of all tools on the rock (J; 2D per m of thickness).
     pub cutting_work_j: f64,
@@ -121,6 +126,8 @@ pub struct RunSummary {
     pub heat: Option<HeatSummary>,
     /// Tool wear and reshaping; null when the scene has no wear.
     pub wear: Option<WearSummary>,
+    /// The energy ledger; null when the scene has no `energy` section.
+    pub energy: Option<EnergySummary>,
     pub recording: Option<String>,
     /// The scene's `reference` values, for the report.
     pub reference: Option<crate::scene::Reference>,
@@ -265,9 +272,9 @@ impl<'a> Run<'a> {
                 output.rerun_interval,
                 output.color_by,
             )?;
-            self.sim
-                .schedule
-                .add_systems(log_element_tools_to_rerun.in_set(Stage::Output));
+            self.sim.schedule.add_systems(
+                (log_element_tools_to_rerun, log_supports_to_rerun).in_set(Stage::Output),
+            );
         }
         if let Some(every) = self.opts.vtk_every {
             let mut vtk = VtkSeries::open(
@@ -422,6 +429,9 @@ impl<'a> Run<'a> {
         if let Some(wear) = self.sim.world.get_resource::<WearHistory>() {
             write_files(out, &wear.files())?;
         }
+        if let Some(energy) = energy_csv(&self.sim) {
+            write_files(out, &[energy])?;
+        }
         Ok(())
     }
 
@@ -524,16 +534,36 @@ impl<'a> Run<'a> {
             packings: self.packings.clone(),
             walls: history.walls.iter().map(WallForceSummary::of).collect(),
             tools,
+            supports: support_summaries(sim, &history.supports),
             fragments,
             cutting_work_j,
             specific_energy_j_per_m3,
             heat: HeatSummary::of(sim),
             wear: WearSummary::of(sim),
+            energy: EnergySummary::of(sim),
             recording: (self.opts.rerun == RerunMode::Save)
                 .then(|| self.recording_path.display().to_string()),
             reference: scene.reference.clone(),
         }
     }
+}
+
+/// What the summary says of each support, from its reaction history.
+fn support_summaries(sim: &Simulation, series: &[WallSeries]) -> Vec<SupportSummary> {
+    let Some(order) = sim.world.get_resource::<SupportOrder>() else {
+        return Vec::new();
+    };
+    order
+        .0
+        .iter()
+        .zip(series)
+        .filter_map(|(&e, s)| {
+            let entity = sim.world.entity(e);
+            let support = entity.get::<Support>()?;
+            let work = entity.get::<SupportLoad>().map_or(0.0, |l| l.work);
+            Some(SupportSummary::of(s, support, work))
+        })
+        .collect()
 }
 
 /// The summary of a run still preparing (packing, bonding): a run killed then leaves it.

@@ -11,6 +11,7 @@ use rockcut_systems::fragments::Clusters;
 use rockcut_systems::params::Dimension;
 use rockcut_systems::params::SimClock;
 use rockcut_systems::particles::Particles;
+use rockcut_systems::supports::{Support, SupportLoad, SupportOrder};
 use rockcut_systems::tools::{Tool, ToolLoad, ToolOrder};
 use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
 
@@ -118,6 +119,10 @@ pub struct ForceHistory {
     pub interval: u64,
     pub walls: Vec<WallSeries>,
     pub tools: Vec<ToolSeries>,
+    /// The supports' reactions on the rock (force and moment about the held particles'
+    /// centroid), as for a wall.
+    #[serde(default)]
+    pub supports: Vec<WallSeries>,
 }
 
 impl ForceHistory {
@@ -125,6 +130,7 @@ impl ForceHistory {
         Self {
             interval,
             walls: Vec::new(),
+            supports: Vec::new(),
             tools: frames
                 .into_iter()
                 .map(|frame| ToolSeries {
@@ -143,6 +149,7 @@ impl ForceHistory {
             .walls
             .iter()
             .chain(self.tools.iter().map(|t| &t.series))
+            .chain(&self.supports)
             .map(|s| (Self::csv_name(s), Self::csv(s)))
             .collect();
         for t in &self.tools {
@@ -175,7 +182,8 @@ impl ForceHistory {
     }
 }
 
-/// Output stage: appends the current wall and tool loads every `interval` steps.
+/// Output stage: appends the current wall, tool and support loads every `interval` steps.
+#[allow(clippy::too_many_arguments)]
 pub fn record_forces(
     clock: Res<SimClock>,
     mut history: ResMut<ForceHistory>,
@@ -183,6 +191,8 @@ pub fn record_forces(
     walls: Query<(&Wall, &WallLoad)>,
     tool_order: Res<ToolOrder>,
     tools: Query<(&Tool, &ToolLoad)>,
+    support_order: Option<Res<SupportOrder>>,
+    supports: Query<(&Support, &SupportLoad)>,
 ) {
     if !clock.step.is_multiple_of(history.interval) {
         return;
@@ -219,6 +229,28 @@ pub fn record_forces(
             .collect();
     }
     for (series, (_, load)) in history.walls.iter_mut().zip(walls) {
+        let (f, m) = (load.force, load.moment);
+        series.rows.push([clock.time, f.x, f.y, f.z, m.x, m.y, m.z]);
+    }
+    let Some(support_order) = support_order else {
+        return;
+    };
+    let supports: Vec<_> = support_order
+        .0
+        .iter()
+        .filter_map(|&e| supports.get(e).ok())
+        .collect();
+    if history.supports.len() != supports.len() {
+        history.supports = supports
+            .iter()
+            .map(|(s, _)| WallSeries {
+                name: s.name.clone(),
+                normal: DVec3::ZERO,
+                rows: Vec::new(),
+            })
+            .collect();
+    }
+    for (series, (_, load)) in history.supports.iter_mut().zip(supports) {
         let (f, m) = (load.force, load.moment);
         series.rows.push([clock.time, f.x, f.y, f.z, m.x, m.y, m.z]);
     }

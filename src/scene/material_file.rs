@@ -227,7 +227,7 @@ pub fn to_ron(m: &RockMaterial, header: &str) -> String {
     });
     let comment: String = header.lines().map(|l| format!("// {l}\n")).collect();
     format!(
-        "{comment}RockMaterial(\n    name: \"{name}\",\n    dimension: {dim:?},\n    micro: (\n        density: {density:?},   // kg/m³\n        kn: {kn:e},   // {stiffness}\n        kt: {kt:e},   // {stiffness}\n        rn: {rn:e},   // {strength}\n        rt: {rt:e},   // {strength}\n        friction: {friction:?},\n{moments}    ),\n    packing: {packing},   // m\n    bond_gap: {gap:?},\n    damping: {damping},\n    lab: (\n        ucs_width: {uw:?},   // m\n        ucs_height: {uh:?},   // m (0: twice the width)\n        brazilian_diameter: {bd:?},   // m\n        brazilian_thickness: {bt:?},   // m (3D; 0: half the diameter)\n        strain_rate: {rate:?},   // 1/s\n        stop_fraction: {stop:?},\n        specimens: {specimens},\n    ),\n{measured}{thermal})\n",
+        "{comment}RockMaterial(\n    name: \"{name}\",\n    dimension: {dim:?},\n    micro: (\n        density: {density:?},   // kg/m³\n        kn: {kn:e},   // {stiffness}\n        kt: {kt:e},   // {stiffness}\n        rn: {rn:e},   // {strength}\n        rt: {rt:e},   // {strength}\n        friction: {friction:?},\n{moments}{dissipation}    ),\n    packing: {packing},   // m\n    bond_gap: {gap:?},\n    damping: {damping},\n    lab: (\n        ucs_width: {uw:?},   // m\n        ucs_height: {uh:?},   // m (0: twice the width)\n        brazilian_diameter: {bd:?},   // m\n        brazilian_thickness: {bt:?},   // m (3D; 0: half the diameter)\n        strain_rate: {rate:?},   // 1/s\n        stop_fraction: {stop:?},\n        specimens: {specimens},\n    ),\n{measured}{thermal})\n",
         name = m.name,
         dim = m.dimension,
         density = micro.density.0,
@@ -240,6 +240,7 @@ pub fn to_ron(m: &RockMaterial, header: &str) -> String {
             "        // Bonds carry moments: bond radius = radius_ratio × the smaller particle's.\n        moments: (radius_ratio: {:?}, moment_contribution: {:?}),\n",
             m.radius_ratio.0, m.moment_contribution.0
         )),
+        dissipation = dissipation_lines(micro),
         gap = m.bond_gap.0,
         uw = l.ucs_width,
         uh = l.ucs_height,
@@ -249,6 +250,24 @@ pub fn to_ron(m: &RockMaterial, header: &str) -> String {
         stop = l.stop_fraction,
         specimens = l.specimens,
     )
+}
+
+/// The micro parameters' dissipation lines (restitution, bond damping), when set.
+fn dissipation_lines(micro: &MaterialSpec) -> String {
+    let mut out = String::new();
+    if let Some(e) = micro.restitution {
+        out.push_str(&format!(
+            "        restitution: {:?},   // of unbonded contacts\n",
+            e.0
+        ));
+    }
+    if let Some(z) = micro.bond_damping_ratio {
+        out.push_str(&format!(
+            "        bond_damping_ratio: {:?},   // of intact bonds\n",
+            z.0
+        ));
+    }
+    out
 }
 
 /// Micro parameters with a positive check, for code that builds materials.
@@ -262,5 +281,7 @@ pub fn micro(density: f64, kn: f64, kt: f64, rn: f64, rt: f64, friction: f64) ->
         friction: NonNegative(friction),
         thermal: None,
         moments: None,
+        restitution: None,
+        bond_damping_ratio: None,
     }
 }

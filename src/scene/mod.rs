@@ -4,11 +4,13 @@
 pub mod checks;
 pub mod edit;
 pub mod element_tools;
+pub mod energy_section;
 pub mod heat_section;
 pub mod material_file;
 pub mod mesh_io;
 pub mod packing_file;
 pub mod setup;
+pub mod supports_section;
 pub mod tool_shapes;
 pub mod wear_section;
 
@@ -116,6 +118,10 @@ pub struct Scene {
     pub walls: Vec<WallSpec>,
     #[serde(default)]
     pub tools: Vec<ToolSpec>,
+    /// Particles held fixed or moved at a prescribed velocity (absent: none); see
+    /// `supports_section`.
+    #[serde(default)]
+    pub supports: Vec<crate::scene::supports_section::SupportSpec>,
     pub time: TimeSpec,
     #[serde(default)]
     pub output: OutputSpec,
@@ -125,6 +131,9 @@ pub struct Scene {
     /// Tool wear and reshaping (absent: off); see `wear_section`.
     #[serde(default)]
     pub wear: Option<crate::scene::wear_section::WearSection>,
+    /// The energy ledger (absent: off); see `energy_section`.
+    #[serde(default)]
+    pub energy: Option<crate::scene::energy_section::EnergySection>,
     /// Measured values to compare the run with (a rig test, the paper), shown beside the
     /// report's figures; absent: none.
     #[serde(default)]
@@ -174,6 +183,41 @@ pub struct MaterialSpec {
     /// `rockcut_systems::bond_moments`); absent: the paper's bond law, forces only.
     #[serde(default)]
     pub moments: Option<MomentSpec>,
+    /// Coefficient of restitution e of unbonded contacts between particles (0 < e ≤ 1):
+    /// normal and tangential dashpots of damping ratio ζ = −ln e / √(π² + ln² e); absent:
+    /// elastic contacts.
+    #[serde(default)]
+    pub restitution: Option<Restitution>,
+    /// Damping ratio ζ of the intact bonds' dashpots (fraction of critical, [0, 1)); absent: 0.
+    #[serde(default)]
+    pub bond_damping_ratio: Option<Fraction>,
+}
+
+/// A coefficient of restitution, in (0, 1].
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(try_from = "f64")]
+pub struct Restitution(pub f64);
+
+impl TryFrom<f64> for Restitution {
+    type Error = String;
+    fn try_from(v: f64) -> Result<Self, String> {
+        if v > 0.0 && v <= 1.0 {
+            Ok(Self(v))
+        } else {
+            Err(format!(
+                "{v}: a coefficient of restitution lies in (0, 1] (rebound over approach speed; 1 is elastic, rock on rock 0.2–0.6)"
+            ))
+        }
+    }
+}
+
+impl Restitution {
+    /// The damping ratio of the contact's dashpots; 0 without a restitution.
+    pub fn damping_ratio(e: Option<Restitution>) -> f64 {
+        e.map_or(0.0, |e| {
+            rockcut_systems::params::damping_ratio_of_restitution(e.0)
+        })
+    }
 }
 
 /// The moment-carrying bond's parameters.
@@ -219,6 +263,8 @@ impl MaterialSpec {
             rn: self.rn.0,
             rt: self.rt.0,
             friction: self.friction.0,
+            contact_damping_ratio: Restitution::damping_ratio(self.restitution),
+            bond_damping_ratio: self.bond_damping_ratio.map_or(0.0, |z| z.0),
         }
     }
 }
@@ -426,6 +472,9 @@ pub struct WallSpec {
     pub kt: NonNegative,
     #[serde(default)]
     pub friction: NonNegative,
+    /// Coefficient of restitution of the wall's contacts (absent: elastic).
+    #[serde(default)]
+    pub restitution: Option<Restitution>,
 }
 
 /// A rigid cutting tool.
@@ -446,6 +495,9 @@ pub struct ToolSpec {
     pub kt: NonNegative,
     #[serde(default)]
     pub friction: NonNegative,
+    /// Coefficient of restitution of the tool's contacts with the rock (absent: elastic).
+    #[serde(default)]
+    pub restitution: Option<Restitution>,
     /// 2D: the tool made of discrete elements filling its section (absent: its surface); see
     /// `element_tools`.
     #[serde(default)]

@@ -11,14 +11,19 @@ use rockcut_systems::walls::Wall;
 use rockcut_systems::{bonds::Bonds, AssemblySetup, Simulation};
 
 use crate::scene::element_tools::element_physics;
+use crate::scene::energy_section::energy_physics;
 use crate::scene::heat_section::heat_plugin;
 use crate::scene::mesh_io;
 use crate::scene::packing_file::SpecimenPacking;
+use crate::scene::supports_section::support_physics;
 use crate::scene::tool_shapes::{Disc, Pick};
 use crate::scene::wear_section::wear_plugin;
-use crate::scene::{DtSpec, EndSpec, MotionSpec, SceneError, SceneFile, ToolShapeSpec, ToolSpec};
+use crate::scene::{
+    DtSpec, EndSpec, MotionSpec, Restitution, SceneError, SceneFile, ToolShapeSpec, ToolSpec,
+};
 use glam::DQuat;
 use rockcut_systems::params::Dimension;
+use rockcut_systems::supports::SupportPhysics;
 use rockcut_systems::tools::{Tool, ToolFacets, ToolMotion};
 
 /// The axes a tool's force is reported along, and what its components are called. Components
@@ -261,6 +266,7 @@ fn build_tool(
         kn: spec.kn.0,
         kt: spec.kt.0,
         friction: spec.friction.0,
+        damping_ratio: Restitution::damping_ratio(spec.restitution),
     };
     let tool = Tool::new(
         spec.name.clone(),
@@ -286,6 +292,8 @@ pub struct Prepared {
     pub material_names: Vec<String>,
     /// The bond-moment plugin, when a material's bonds carry moments.
     pub bond_moments: Option<BondMomentPhysics>,
+    /// The supports plugin, when the scene has supports.
+    pub supports: Option<SupportPhysics>,
 }
 
 /// The simulation of `setup` with the physics its materials ask for (bond moments).
@@ -307,6 +315,7 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
     let mut radii = Vec::new();
     let mut material_ids = Vec::new();
     let mut ranges = Vec::new();
+    let mut specimen_ranges = Vec::new();
     let mut packings = Vec::new();
     for (k, sp) in scene.specimens.iter().enumerate() {
         let packing = match &sp.packing {
@@ -337,6 +346,7 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
         positions.extend(packing.positions);
         radii.extend(packing.radii);
         ranges.push((start..positions.len(), sp.bond_gap()));
+        specimen_ranges.push(start..positions.len());
         packings.push(packing.stats);
     }
     let particles = Particles::new(dim, positions, radii, material_ids, &materials.list);
@@ -350,6 +360,7 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
         bond_list,
     );
 
+    let supports = support_physics(file, &particles, &specimen_ranges)?;
     let walls = scene
         .walls
         .iter()
@@ -363,6 +374,7 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
                     kn: w.kn.0,
                     kt: w.kt.0,
                     friction: w.friction.0,
+                    damping_ratio: Restitution::damping_ratio(w.restitution),
                 },
             )
         })
@@ -436,6 +448,7 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
         steps,
         material_names,
         bond_moments,
+        supports,
     })
 }
 
@@ -506,6 +519,12 @@ pub struct Ready {
 pub fn ready(file: &SceneFile) -> Result<Ready, SceneError> {
     let prepared = prepare(file)?;
     let mut sim = simulation(prepared.setup, prepared.bond_moments);
+    if let Some(supports) = prepared.supports {
+        sim.add_physics(supports);
+    }
+    if let Some(energy) = energy_physics(&file.scene) {
+        sim.add_physics(energy);
+    }
     if let Some(elements) = element_physics(file, &sim)? {
         sim.add_physics(elements);
     }

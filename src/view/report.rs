@@ -253,9 +253,11 @@ impl Run {
         }
         body.push_str(&self.facts());
         body.push_str(&self.forces());
+        body.push_str(&self.supports());
         body.push_str(&self.temperatures());
         body.push_str(&self.wear());
         body.push_str(&self.fragments());
+        body.push_str(&self.energy());
         body.push_str(&self.still());
         format!(
             "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\
@@ -389,6 +391,49 @@ impl Run {
                     "Force of the rock on the tool, global axes.",
                 ));
             }
+        }
+        html
+    }
+
+    /// Each support's reaction on the rock over the run; empty without supports.
+    fn supports(&self) -> String {
+        let list = self.summary["supports"]
+            .as_array()
+            .cloned()
+            .unwrap_or_default();
+        if list.is_empty() {
+            return String::new();
+        }
+        let unit = if self.per_metre() { "kN/m" } else { "kN" };
+        let mut html = String::from("<h2>Supports</h2>\n");
+        for support in list {
+            let name = support["name"].as_str().unwrap_or("support");
+            let get = |k: &str| support[k].as_f64().unwrap_or(f64::NAN);
+            html.push_str(&table(&[
+                (format!("{name}: held particles"), num(get("particles"), "")),
+                (
+                    format!("{name}: peak reaction"),
+                    num(get("peak_force_n") * 1e-3, unit),
+                ),
+                (format!("{name}: work on the rock"), num(get("work_j"), "J")),
+            ]));
+            let Some(c) = Columns::read(&self.dir.join(format!("forces_{name}.csv"))) else {
+                continue;
+            };
+            let mut lines = vec![
+                series("Rx", c.points("t", "fx", (1e3, 1e-3)), BLUE),
+                series("Ry", c.points("t", "fy", (1e3, 1e-3)), RED),
+            ];
+            if self.summary["dimension"] == "D3" {
+                lines.push(series("Rz", c.points("t", "fz", (1e3, 1e-3)), GREEN));
+            }
+            let plot = LinePlot {
+                title: format!("support {name}: reaction on the rock"),
+                x_label: "time (ms)".into(),
+                y_label: format!("force ({unit})"),
+                series: lines,
+            };
+            html.push_str(&figure(plot.svg(), "The force the support exerts on the rock to hold its particles on their prescribed path, global axes."));
         }
         html
     }
@@ -631,6 +676,86 @@ impl Run {
             series: vec![series("cumulative volume", points, BLUE)],
         };
         html.push_str(&figure(plot.svg(), "Share of the detached rock volume in fragments up to a size (the diameter of the disc or sphere of the fragment's volume)."));
+        html
+    }
+
+    /// The energy ledger: where the input went, as curves stacked one on the other (each the
+    /// sum of the channels below it, the top one the stored change plus everything
+    /// dissipated), beside the input; a table of the shares. Empty without a ledger.
+    fn energy(&self) -> String {
+        let e = &self.summary["energy"];
+        let Some(c) = Columns::read(&self.dir.join("energy.csv")).filter(|_| !e.is_null()) else {
+            return String::new();
+        };
+        let mut html = String::from("<h2>Energy</h2>\n");
+        let input = e["input_j"].as_f64().unwrap_or(f64::NAN);
+        let share = |j: f64| {
+            if input > 0.0 {
+                format!("{} ({:.1} %)", num(j, "J"), 100.0 * j / input)
+            } else {
+                num(j, "J")
+            }
+        };
+        let term = |k: &str| e["terms"][k].as_f64().unwrap_or(f64::NAN);
+        let channels: [(&str, &str, [u8; 3]); 7] = [
+            ("friction rock–rock", "friction_rock_rock", BLUE),
+            ("friction rock–tool", "friction_rock_tool", ORANGE),
+            ("friction rock–wall", "friction_rock_wall", GREEN),
+            ("dashpots", "dashpots", PURPLE),
+            ("global damping", "global_damping", RED),
+            ("broken bonds", "broken_bonds", GREY),
+            ("stored (change)", "stored_change", [0, 0, 0]),
+        ];
+        let mut rows: Vec<(String, String)> = vec![(
+            "input (tools, walls, supports, gravity)".into(),
+            num(input, "J"),
+        )];
+        for (label, key, _) in &channels[..6] {
+            rows.push(((*label).into(), share(term(key))));
+        }
+        rows.push((
+            "stored (change)".into(),
+            share(e["stored_change_j"].as_f64().unwrap_or(f64::NAN)),
+        ));
+        rows.push((
+            "balance error".into(),
+            format!(
+                "{} ({:.2e} of the work)",
+                num(e["balance_error_j"].as_f64().unwrap_or(f64::NAN), "J"),
+                e["balance_error_relative"].as_f64().unwrap_or(f64::NAN)
+            ),
+        ));
+        html.push_str(&table(&rows));
+        let t = c.column("t").unwrap_or_default();
+        let mut stack = vec![0.0; t.len()];
+        let mut lines = Vec::new();
+        for (label, key, color) in channels {
+            let Some(values) = c.column(key) else {
+                continue;
+            };
+            for (s, v) in stack.iter_mut().zip(values) {
+                *s += v;
+            }
+            let points: Vec<(f64, f64)> =
+                t.iter().zip(&stack).map(|(a, b)| (a * 1e3, *b)).collect();
+            lines.push(series(
+                &format!("+ {label}"),
+                decimate(&points, MAX_POINTS),
+                color,
+            ));
+        }
+        lines.push(series(
+            "input",
+            c.points("t", "input", (1e3, 1.0)),
+            [0, 0, 0],
+        ));
+        let plot = LinePlot {
+            title: "where the work went".into(),
+            x_label: "time (ms)".into(),
+            y_label: "energy (J)".into(),
+            series: lines,
+        };
+        html.push_str(&figure(plot.svg(), "Each curve adds one channel to those below it; the last stacked curve (stored change) should lie on the input: the gap is the balance error."));
         html
     }
 

@@ -158,7 +158,7 @@ impl RerunLogger {
     }
 
     /// Sets the recording's timelines to this step; false when no frame is due.
-    fn begin_frame(&self, clock: &SimClock) -> bool {
+    pub(crate) fn begin_frame(&self, clock: &SimClock) -> bool {
         if !clock.step.is_multiple_of(self.interval) {
             return false;
         }
@@ -168,7 +168,7 @@ impl RerunLogger {
     }
 
     /// The three components of a body's force as scalar time series `forces/<name>/f{x,y,z}`.
-    fn log_force_components(&mut self, name: &str, force: DVec3) {
+    pub(crate) fn log_force_components(&mut self, name: &str, force: DVec3) {
         for (axis, value) in ["fx", "fy", "fz"].iter().zip(force.to_array()) {
             let r = self.rec.log(
                 format!("forces/{name}/{axis}"),

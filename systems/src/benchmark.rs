@@ -25,6 +25,8 @@ pub fn material(dim: Dimension) -> Material {
             rn: 0.29e5,
             rt: 0.29e5,
             friction: 0.5,
+            contact_damping_ratio: 0.0,
+            bond_damping_ratio: 0.0,
         },
         Dimension::D3 => Material {
             density: 2650.0,
@@ -33,6 +35,8 @@ pub fn material(dim: Dimension) -> Material {
             rn: 60.0,
             rt: 60.0,
             friction: 0.5,
+            contact_damping_ratio: 0.0,
+            bond_damping_ratio: 0.0,
         },
     }
 }
@@ -99,6 +103,7 @@ pub fn bonded_block(dim: Dimension, particles: Particles, bond_gap: f64) -> Asse
         kn: mat.kn,
         kt: mat.kt,
         friction: 0.0,
+        damping_ratio: 0.0,
     };
     let top = particles
         .position

@@ -31,7 +31,7 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::bonds::{Bond, BondLaw, Bonds};
+use crate::bonds::{contact_strain_energy, Bond, BondLaw, Bonds};
 use crate::dim::{Dim, Planar, Spatial};
 use crate::interaction::apply_pair_forces;
 use crate::params::Dimension;
@@ -183,6 +183,16 @@ struct MomentStep {
     twist: f64,
     moment_on_i: DVec3,
     intact: bool,
+    /// The strain energy a bond broken in this step held: its springs' and its moments' (J).
+    released_energy: f64,
+}
+
+impl BondSection {
+    /// ½ k_b |θ_b|² + ½ k_tw θ_t² (J).
+    pub fn moment_energy(&self, bending: DVec3, twist: f64) -> f64 {
+        0.5 * (self.bending_stiffness * bending.length_squared()
+            + self.twisting_stiffness * twist * twist)
+    }
 }
 
 /// Advances one intact bond's relative rotation by (ω_j − ω_i)·Δt (the bending part kept in the
@@ -205,6 +215,7 @@ fn moment_step<D: Dim>(
     } else {
         DVec3::X
     };
+    let (bending_before, twist_before) = (bending, twist);
     let spin = D::about_normal(p.angular_velocity[j] - p.angular_velocity[i]) * dt;
     // In 2D the spin is about z, normal to every bond: all bending, no twist.
     let twist = twist + D::dot(spin, normal);
@@ -218,11 +229,20 @@ fn moment_step<D: Dim>(
     let tensile = fn_tension + bending_moment.length() * section.bending_lever;
     let shear = ft + twisting_moment.abs() * section.twisting_lever;
     if tensile > law.rn || shear > law.rt {
+        let kin = D::kinematics(p, i, j);
+        let springs = crate::bonds::midstep_energy::<D>(
+            &kin,
+            (fn_tension, distance - bond.rest_length),
+            (law.kt * bond.shear, bond.shear),
+            dt,
+        );
         return MomentStep {
             bending: DVec3::ZERO,
             twist: 0.0,
             moment_on_i: DVec3::ZERO,
             intact: false,
+            // The rotation before this step's turn: the moments' energy half a step back.
+            released_energy: springs + section.moment_energy(bending_before, twist_before),
         };
     }
     MomentStep {
@@ -231,6 +251,7 @@ fn moment_step<D: Dim>(
         // The bond resists j's rotation relative to i: it turns i along with it.
         moment_on_i: bending_moment + normal * twisting_moment,
         intact: true,
+        released_energy: 0.0,
     }
 }
 
@@ -238,12 +259,18 @@ fn moment_step<D: Dim>(
 /// particles' torques, and the bonds the combined criterion breaks.
 pub fn bond_moment_forces<D: Dim>(
     clock: Res<crate::params::SimClock>,
+    materials: Res<crate::params::Materials>,
     mut assembly: Query<(&mut Particles, &mut Bonds, &mut BondMoments)>,
 ) {
     let dt = clock.dt;
     for (mut particles, mut bonds, mut moments) in &mut assembly {
         let p = &*particles;
-        let Bonds { laws, list, .. } = &mut *bonds;
+        let Bonds {
+            laws,
+            list,
+            records,
+            ..
+        } = &mut *bonds;
         let BondMoments {
             sections,
             bending,
@@ -257,9 +284,15 @@ pub fn bond_moment_forces<D: Dim>(
             .zip(bending.par_iter_mut())
             .zip(twist.par_iter_mut())
             .zip(moment_on_i.par_iter_mut())
+            .zip(records.par_iter_mut())
             .with_min_len(256)
-            .map(|((((bond, section), theta_b), theta_t), m)| {
+            .map(|(((((bond, section), theta_b), theta_t), m), record)| {
                 if !bond.intact {
+                    // A bond eq (2) broke this step also lets go of its moments' energy.
+                    if *theta_b != DVec3::ZERO || *theta_t != 0.0 {
+                        record.released_energy += section.moment_energy(*theta_b, *theta_t);
+                        (*theta_b, *theta_t) = (DVec3::ZERO, 0.0);
+                    }
                     *m = DVec3::ZERO;
                     return 0;
                 }
@@ -272,6 +305,12 @@ pub fn bond_moment_forces<D: Dim>(
                     // As eq (2)'s breaking does: the contact that follows starts unsheared.
                     bond.intact = false;
                     bond.shear = DVec3::ZERO;
+                    // The contact that follows holds ½ kn un² of the pair's overlap.
+                    let (i, j) = (bond.i as usize, bond.j as usize);
+                    let contact = materials.contact_law(p.material[i], p.material[j]);
+                    let kin = D::kinematics(p, i, j);
+                    record.released_energy = step.released_energy
+                        - contact_strain_energy::<D>(&kin, p.radius[i] + p.radius[j], contact, dt);
                     1
                 }
             })

@@ -5,12 +5,12 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::contacts::frictional_contact;
+use crate::contacts::{contact_event_energy, frictional_contact};
 use crate::dim::Dim;
 use crate::interaction::{
     advance_shear, effective_mass, ContactRecord, Incidence, PairForce, PairKinematics,
 };
-use crate::params::{Damping, Material, Materials, SimClock};
+use crate::params::{ContactLaw, Damping, Dashpot, Material, Materials, SimClock};
 use crate::particles::Particles;
 
 /// Stiffness and strength of one bond (SI; 2D per m of thickness).
@@ -22,6 +22,9 @@ pub struct BondLaw {
     pub rn: f64,
     /// Shear strength Rt (N).
     pub rt: f64,
+    /// Damping ratio ζ of the bond's normal and tangential dashpots (–).
+    #[serde(default)]
+    pub damping_ratio: f64,
 }
 
 impl BondLaw {
@@ -32,6 +35,7 @@ impl BondLaw {
             kt: 0.5 * (a.kt + b.kt),
             rn: 0.5 * (a.rn + b.rn),
             rt: 0.5 * (a.rt + b.rt),
+            damping_ratio: 0.5 * (a.bond_damping_ratio + b.bond_damping_ratio),
         }
     }
 }
@@ -57,36 +61,90 @@ pub struct BondOutcome {
     pub shear: DVec3,
     /// False when the bond's strength was exceeded in this step.
     pub intact: bool,
+    /// The dashpots' force on particle i (N).
+    pub dashpot_force: DVec3,
+    /// The spring energy released when the bond broke in this step (J).
+    pub released_energy: f64,
 }
 
 /// Eq (1): Fn = kn·un (un = d − d₀, positive in tension) and F_t = kt·u_t; eq (2): the bond breaks
 /// as soon as Fn > Rn or |F_t| > Rt, and from that step on the pair is a frictional contact.
-/// Compression is not limited. `dashpot` is the optional normal damping coefficient (N·s/m).
+/// Compression is not limited. `dashpot` adds cn·u̇n and ct·v_t (N·s/m), which do not count
+/// against the strength.
 #[inline]
 pub fn bond_law<D: Dim>(
     kin: &PairKinematics,
     bond: &Bond,
     law: &BondLaw,
-    dashpot: f64,
+    dashpot: Dashpot,
     dt: f64,
 ) -> BondOutcome {
     let un = kin.distance - bond.rest_length;
     let elastic_normal = law.kn * un;
     let shear = advance_shear::<D>(bond.shear, kin.normal, kin.relative_velocity, dt);
-    let tangential = law.kt * shear;
-    if elastic_normal > law.rn || D::length_squared(tangential) > law.rt * law.rt {
+    let elastic_tangential = law.kt * shear;
+    if elastic_normal > law.rn || D::length_squared(elastic_tangential) > law.rt * law.rt {
         return BondOutcome {
             force: PairForce::default(),
             shear: DVec3::ZERO,
             intact: false,
+            dashpot_force: DVec3::ZERO,
+            released_energy: midstep_energy::<D>(
+                kin,
+                (elastic_normal, un),
+                (elastic_tangential, shear),
+                dt,
+            ),
         };
     }
-    let normal_force = elastic_normal + dashpot * kin.normal_velocity::<D>();
+    let normal_velocity = kin.normal_velocity::<D>();
+    let normal_force = elastic_normal + dashpot.normal * normal_velocity;
+    let tangential_damping = if dashpot.tangential > 0.0 {
+        dashpot.tangential * D::tangential(kin.relative_velocity, kin.normal)
+    } else {
+        DVec3::ZERO
+    };
+    let tangential = elastic_tangential + tangential_damping;
+    let dashpot_force =
+        D::in_plane(kin.normal * (dashpot.normal * normal_velocity) + tangential_damping);
     BondOutcome {
         force: PairForce::new::<D>(kin, normal_force, tangential),
         shear,
         intact: true,
+        dashpot_force,
+        released_energy: 0.0,
     }
+}
+
+/// The strain energy ½ F·u of a pair's normal spring (force `fn_`, stretch `un`) and
+/// tangential spring (`ft`, `ut`) half a step back, ½ F·u − ½ F·u̇ Δt, with u̇ from the pair's
+/// relative velocity at t − Δt/2. A spring that appears or vanishes at step n exchanges its
+/// energy there: the leapfrog credits the step's forces over the half step on either side, so
+/// the energy it books is the spring's at t − Δt/2 (to second order in Δt).
+#[inline]
+pub fn midstep_energy<D: Dim>(
+    kin: &PairKinematics,
+    (fn_, un): (f64, f64),
+    (ft, ut): (DVec3, DVec3),
+    dt: f64,
+) -> f64 {
+    let slip = D::tangential(kin.relative_velocity, kin.normal);
+    0.5 * (fn_ * un + D::dot(ft, ut))
+        - 0.5 * dt * (fn_ * kin.normal_velocity::<D>() + D::dot(ft, slip))
+}
+
+/// The energy an unbonded contact of centre distance `kin.distance` stores when it replaces a
+/// broken bond (it starts unsheared): its normal spring's, ½ kn un² half a step back (0 when
+/// apart; see [`midstep_energy`]).
+#[inline]
+pub fn contact_strain_energy<D: Dim>(
+    kin: &PairKinematics,
+    radii: f64,
+    law: &ContactLaw,
+    dt: f64,
+) -> f64 {
+    let un = (kin.distance - radii).min(0.0);
+    midstep_energy::<D>(kin, (law.kn * un, un), (DVec3::ZERO, DVec3::ZERO), dt)
 }
 
 /// All bonds of an assembly, the laws they use, their last forces and contact records and, per
@@ -209,30 +267,59 @@ pub fn bond_forces<D: Dim>(
                 let (i, j) = (bond.i as usize, bond.j as usize);
                 let kin = D::kinematics(p, i, j);
                 let m_eff = || effective_mass(p, i, j);
+                let mut released_energy = 0.0;
                 if bond.intact {
                     let law = &laws[bond.law as usize];
-                    let dashpot = damping.normal_dashpot(m_eff, law.kn);
+                    let dashpot = Dashpot::of(&damping, law.damping_ratio, law.kn, law.kt, m_eff);
                     let out = bond_law::<D>(&kin, bond, law, dashpot, clock.dt);
                     bond.shear = out.shear;
                     bond.intact = out.intact;
                     if out.intact {
                         *f = out.force;
+                        // An intact bond's record holds only its dashpots' rate, when it has
+                        // dashpots (writing one every step would cost a sixth of a 2D step).
+                        if dashpot != Dashpot::default() {
+                            record.dashpot_force = out.dashpot_force;
+                        }
                         return;
                     }
+                    released_energy = out.released_energy;
                 }
                 let law = materials.contact_law(p.material[i], p.material[j]);
+                let dashpot = Dashpot::of(&damping, law.damping_ratio, law.kn, law.kt, m_eff);
                 let out = frictional_contact::<D>(
                     &kin,
                     p.radius[i],
                     p.radius[j],
                     law,
-                    damping.normal_dashpot(m_eff, law.kn),
+                    dashpot,
                     bond.shear,
                     clock.dt,
                 );
                 bond.shear = out.shear;
                 *f = out.force;
-                *record = out.record.following(record, clock.dt);
+                let mut out_record = out.record;
+                // A bond that broke this step hands its overlap to the contact at once (its
+                // energy is in the release); a broken one starts or stops touching.
+                if released_energy == 0.0 {
+                    out_record.event_energy = contact_event_energy::<D>(
+                        &kin,
+                        p.radius[i] + p.radius[j],
+                        law.kn,
+                        record.normal_force != 0.0,
+                        clock.dt,
+                    );
+                } else {
+                    // What the contact that replaces the bond stores of it is not released.
+                    out_record.released_energy = released_energy
+                        - contact_strain_energy::<D>(
+                            &kin,
+                            p.radius[i] + p.radius[j],
+                            law,
+                            clock.dt,
+                        );
+                }
+                *record = out_record.following(record, clock.dt);
             });
     }
 }

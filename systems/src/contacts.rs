@@ -9,7 +9,7 @@ use crate::dim::Dim;
 use crate::interaction::{
     advance_shear, effective_mass, ContactRecord, Incidence, PairForce, PairKinematics,
 };
-use crate::params::{ContactLaw, Damping, Materials, SimClock};
+use crate::params::{ContactLaw, Damping, Dashpot, Materials, SimClock};
 use crate::particles::Particles;
 
 /// Result of the frictional contact law for one step.
@@ -22,46 +22,124 @@ pub struct ContactOutcome {
     pub record: ContactRecord,
 }
 
-/// Frictional contact law: Fn = kn·un for un < 0 (no force in tension), tangential spring kt·u_t
-/// limited by Coulomb's μ|Fn|, and the optional normal dashpot `dashpot` (N·s/m).
+/// Frictional contact law: Fn = kn·un + cn·u̇n for un < 0 (nothing once the particles part),
+/// the tangential spring and dashpot kt·u_t + ct·v_t limited by Coulomb's μ·max(−Fn, 0). The
+/// dashpots (`dashpot`, N·s/m) act as long as the particles overlap, as in the linear
+/// spring–dashpot of Cundall & Strack and LIGGGHTS' Hooke model: that is what makes a normal
+/// impact leave at e times its approach speed. While sliding the whole tangential force is
+/// friction, μ|Fn| along the trial force, and the spring holds it (the tangential dashpot
+/// acts while the contact sticks, as in Cundall & Strack's model).
 #[inline]
 pub fn frictional_contact<D: Dim>(
     kin: &PairKinematics,
     r_i: f64,
     r_j: f64,
     law: &ContactLaw,
-    dashpot: f64,
+    dashpot: Dashpot,
     shear: DVec3,
     dt: f64,
 ) -> ContactOutcome {
     let un = kin.distance - (r_i + r_j);
     if un >= 0.0 {
+        // Parting: the tangential spring lets go of what it held.
+        let released = if shear == DVec3::ZERO {
+            0.0
+        } else {
+            let trial = advance_shear::<D>(shear, kin.normal, kin.relative_velocity, dt);
+            slider_loss::<D>(law.kt, D::tangential(shear, kin.normal), trial, DVec3::ZERO)
+        };
         return ContactOutcome {
             force: PairForce::default(),
             shear: DVec3::ZERO,
-            record: ContactRecord::default(),
+            record: ContactRecord {
+                slip_energy: released,
+                ..ContactRecord::default()
+            },
         };
     }
-    // Compressive only: the dashpot may reduce the repulsion but never turn it into attraction.
-    let normal_force = (law.kn * un + dashpot * kin.normal_velocity::<D>()).min(0.0);
+    let normal_velocity = kin.normal_velocity::<D>();
+    let normal_force = law.kn * un + dashpot.normal * normal_velocity;
+    let slip_velocity = D::tangential(kin.relative_velocity, kin.normal);
+    let previous_shear = shear;
     let mut shear = advance_shear::<D>(shear, kin.normal, kin.relative_velocity, dt);
-    let limit = law.friction * normal_force.abs();
-    let trial = law.kt * D::length_squared(shear).sqrt();
-    let sliding = trial > limit;
-    if sliding {
-        shear *= if trial > 0.0 { limit / trial } else { 0.0 };
-    }
-    let tangential = law.kt * shear;
+    let limit = law.friction * (-normal_force).max(0.0);
+    let trial = law.kt * shear + dashpot.tangential * slip_velocity;
+    let trial_length = D::length_squared(trial).sqrt();
+    let sliding = trial_length > limit;
+    let mut slip_energy = 0.0;
+    let tangential = if sliding {
+        let limited = trial
+            * if trial_length > 0.0 {
+                limit / trial_length
+            } else {
+                0.0
+            };
+        let limited_shear = if law.kt > 0.0 {
+            limited / law.kt
+        } else {
+            DVec3::ZERO
+        };
+        let before = D::tangential(previous_shear, kin.normal);
+        slip_energy = slider_loss::<D>(law.kt, before, shear, limited_shear);
+        shear = limited_shear;
+        limited
+    } else {
+        trial
+    };
+    // The dashpots' force on i: cn·u̇n along n and, while sticking, ct·v_t.
+    let dashpot_force = dashpot.normal * normal_velocity * kin.normal
+        + if sliding {
+            DVec3::ZERO
+        } else {
+            dashpot.tangential * slip_velocity
+        };
     ContactOutcome {
         force: PairForce::new::<D>(kin, normal_force, tangential),
         shear,
         record: ContactRecord {
             normal_force,
             tangential_force: tangential,
-            slip_velocity: D::tangential(kin.relative_velocity, kin.normal),
+            slip_velocity,
             sliding,
             friction_work: 0.0,
+            dashpot_force: D::in_plane(dashpot_force),
+            released_energy: 0.0,
+            slip_energy,
+            event_energy: 0.0,
         },
+    }
+}
+
+/// The energy a Coulomb slider of stiffness `kt` dissipates in one step (J): the mean spring
+/// force over the step times the slip, ½ kt (u₀ + u₁)·(u* − u₁), where u₀ is the displacement
+/// before the step, u* the trial one after it and u₁ the limited one. It is the work done on the
+/// spring less its change of stored energy, exactly, for the leapfrog's mean forces (steady
+/// sliding: μ|Fn|·|v_t|·Δt; a parting contact, u₁ = 0: what the spring held).
+#[inline]
+fn slider_loss<D: Dim>(kt: f64, before: DVec3, trial: DVec3, after: DVec3) -> f64 {
+    0.5 * kt * D::dot(before + after, trial - after)
+}
+
+/// The energy the explicit step creates when a contact of normal stiffness `kn` starts or
+/// ends between two steps (J). The leapfrog credits a step's force over the half steps on
+/// either side, so a spring that appears at step n with overlap q (< 0), having been apart by
+/// q' = q − u̇n·Δt (≥ 0) at the step before, takes in ½ kn q (q − q') of work but is booked
+/// with ½ kn q²: the difference ½ kn q q' is created (≤ 0: lost); a parting one creates
+/// −½ kn q' q (≥ 0). Zero for a contact that goes on or stays apart.
+#[inline]
+pub fn contact_event_energy<D: Dim>(
+    kin: &PairKinematics,
+    radii: f64,
+    kn: f64,
+    touching_before: bool,
+    dt: f64,
+) -> f64 {
+    let q = kin.distance - radii;
+    let before = q - kin.normal_velocity::<D>() * dt;
+    match (touching_before, q < 0.0) {
+        (false, true) => 0.5 * kn * q * before.max(0.0),
+        (true, false) => -0.5 * kn * before.min(0.0) * q,
+        _ => 0.0,
     }
 }
 
@@ -157,7 +235,9 @@ pub fn contact_forces<D: Dim>(
                 let (i, j) = (c.i as usize, c.j as usize);
                 let kin = D::kinematics(p, i, j);
                 let law = materials.contact_law(p.material[i], p.material[j]);
-                let dashpot = damping.normal_dashpot(|| effective_mass(p, i, j), law.kn);
+                let dashpot = Dashpot::of(&damping, law.damping_ratio, law.kn, law.kt, || {
+                    effective_mass(p, i, j)
+                });
                 let out = frictional_contact::<D>(
                     &kin,
                     p.radius[i],
@@ -173,8 +253,16 @@ pub fn contact_forces<D: Dim>(
                 // records every step would cost more than the contact law.
                 let touched = *f != PairForce::default();
                 *f = out.force;
-                if touched || out.record.normal_force != 0.0 {
-                    *record = out.record.following(record, clock.dt);
+                if touched || out.record.normal_force != 0.0 || record.holds_step_energy() {
+                    let mut now = out.record;
+                    now.event_energy = contact_event_energy::<D>(
+                        &kin,
+                        p.radius[i] + p.radius[j],
+                        law.kn,
+                        touched,
+                        clock.dt,
+                    );
+                    *record = now.following(record, clock.dt);
                 }
             });
     }

@@ -39,6 +39,17 @@ fn sign0(x: f64) -> f64 {
     }
 }
 
+/// Cundall's local damping force on a particle under the unbalanced force (or torque) `f`
+/// moving at `v`: −α|F|·sign(v), component by component (zero for α = 0).
+#[inline]
+pub fn local_damping_force(f: DVec3, v: DVec3, alpha: f64) -> DVec3 {
+    if alpha > 0.0 {
+        -(alpha * f.abs() * sign(v))
+    } else {
+        DVec3::ZERO
+    }
+}
+
 /// Integration stage: v(t+Δt/2) = v(t−Δt/2) + Δt·F/m, x(t+Δt) = x(t) + Δt·v(t+Δt/2), and the same
 /// for ω with the torque and I. Local damping reduces each component of F and T by α|F|·sign(v).
 /// The accumulators keep the step's forces for later stages;
@@ -49,10 +60,7 @@ pub fn integrate<D: Dim>(
     mut assembly: Query<&mut Particles>,
 ) {
     let dt = clock.dt;
-    let alpha = match *damping {
-        Damping::Local { coefficient } => coefficient,
-        _ => 0.0,
-    };
+    let alpha = damping.local_coefficient();
     for mut particles in &mut assembly {
         let Particles {
             position,
@@ -75,8 +83,8 @@ pub fn integrate<D: Dim>(
                 let mut fi = D::in_plane(*f);
                 let mut ti = D::about_normal(*t);
                 if alpha > 0.0 {
-                    fi -= alpha * fi.abs() * sign(*v);
-                    ti -= alpha * ti.abs() * sign(*w);
+                    fi += local_damping_force(fi, *v, alpha);
+                    ti += local_damping_force(ti, *w, alpha);
                 }
                 *v = D::in_plane(*v + fi * (dt / m));
                 *w = D::about_normal(*w + ti * (dt / inertia));

@@ -125,6 +125,19 @@ pub struct ContactRecord {
     /// Friction work |F_T·v_T|·Δt of the sliding steps since it was last collected (J; 2D per
     /// m of thickness): the heat source of eq (4) before the fraction χ is taken.
     pub friction_work: f64,
+    /// The dashpots' force on particle i in this step (N): the energy ledger takes its power
+    /// over the step's mean relative velocity.
+    pub dashpot_force: DVec3,
+    /// The tangential spring energy the Coulomb limit took in this step (J): ½ kt (|u*|² − |u|²)
+    /// between the trial and the limited displacement, and at separation what the spring
+    /// held. The friction work of the discrete slider, to which |F_T·v_T|·Δt is the first-order
+    /// estimate that eq (4) uses.
+    pub slip_energy: f64,
+    /// Strain energy a bond held when it broke, in the step it broke (J); else 0.
+    pub released_energy: f64,
+    /// The energy the explicit step created as the contact started or ended between two steps
+    /// (J; negative when lost); see [`crate::contacts::contact_event_energy`].
+    pub event_energy: f64,
 }
 
 impl ContactRecord {
@@ -136,6 +149,13 @@ impl ContactRecord {
         } else {
             0.0
         }
+    }
+
+    /// Whether the record holds a one-step energy (a parting's slip, a contact event) that the
+    /// next step must clear even if the pair no longer touches.
+    #[inline]
+    pub fn holds_step_energy(&self) -> bool {
+        self.slip_energy != 0.0 || self.event_energy != 0.0
     }
 
     /// This step's record, with the friction work carried over from `previous` and this

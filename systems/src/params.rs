@@ -64,10 +64,17 @@ pub struct Material {
     pub rt: f64,
     /// Coulomb friction coefficient μ of unbonded particle contacts (–).
     pub friction: f64,
+    /// Damping ratio ζ of the dashpots of unbonded contacts (–; from the coefficient of
+    /// restitution by [`damping_ratio_of_restitution`]; 0: elastic contacts).
+    #[serde(default)]
+    pub contact_damping_ratio: f64,
+    /// Damping ratio ζ of the dashpots of intact bonds (–; 0: elastic bonds).
+    #[serde(default)]
+    pub bond_damping_ratio: f64,
 }
 
-/// Stiffness and friction of an unbonded frictional contact.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+/// Stiffness, friction and damping of an unbonded frictional contact.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactLaw {
     /// Normal contact stiffness (N/m).
     pub kn: f64,
@@ -75,6 +82,48 @@ pub struct ContactLaw {
     pub kt: f64,
     /// Coulomb friction coefficient μ (–).
     pub friction: f64,
+    /// Damping ratio ζ of the normal and tangential dashpots (–; 0: elastic).
+    #[serde(default)]
+    pub damping_ratio: f64,
+}
+
+/// The damping ratio of a linear spring–dashpot contact whose coefficient of restitution is `e`
+/// (0 < e ≤ 1): ζ = −ln e / √(π² + ln² e). A normal impact lasts half a damped period, over
+/// which the relative velocity is multiplied by exp(−ζπ/√(1 − ζ²)) = e.
+pub fn damping_ratio_of_restitution(e: f64) -> f64 {
+    let l = e.ln();
+    -l / (std::f64::consts::PI.powi(2) + l * l).sqrt()
+}
+
+/// Normal and tangential dashpot coefficients of one pair (N·s/m).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Dashpot {
+    pub normal: f64,
+    pub tangential: f64,
+}
+
+impl Dashpot {
+    /// c = 2ζ√(m*·k) on each spring for a pair of reduced mass `m_eff()` (only computed when a
+    /// dashpot is there), with the pair's own ratio ζ = `ratio` on both and the global
+    /// `Viscous` ratio added on the normal one.
+    #[inline]
+    pub fn of(
+        damping: &Damping,
+        ratio: f64,
+        kn: f64,
+        kt: f64,
+        m_eff: impl FnOnce() -> f64,
+    ) -> Self {
+        let normal_ratio = ratio + damping.viscous_ratio();
+        if normal_ratio == 0.0 {
+            return Self::default();
+        }
+        let m = m_eff();
+        Self {
+            normal: 2.0 * normal_ratio * (m * kn).sqrt(),
+            tangential: 2.0 * ratio * (m * kt).sqrt(),
+        }
+    }
 }
 
 /// Contact laws of every pair of materials, indexed by particle material ids.
@@ -95,6 +144,7 @@ impl Materials {
                     kn: 0.5 * (a.kn + b.kn),
                     kt: 0.5 * (a.kt + b.kt),
                     friction: 0.5 * (a.friction + b.friction),
+                    damping_ratio: 0.5 * (a.contact_damping_ratio + b.contact_damping_ratio),
                 });
             }
         }
@@ -122,12 +172,20 @@ pub enum Damping {
 }
 
 impl Damping {
-    /// Normal dashpot coefficient for a pair of effective mass `m_eff()` and stiffness `kn`
-    /// (the mass is only computed for viscous damping).
+    /// The fraction of critical damping of the global `Viscous` dashpot (0 for the others).
     #[inline]
-    pub fn normal_dashpot(&self, m_eff: impl FnOnce() -> f64, kn: f64) -> f64 {
+    pub fn viscous_ratio(&self) -> f64 {
         match *self {
-            Damping::Viscous { ratio } => 2.0 * ratio * (m_eff() * kn).sqrt(),
+            Damping::Viscous { ratio } => ratio,
+            _ => 0.0,
+        }
+    }
+
+    /// Cundall's local damping coefficient α (0 for the others).
+    #[inline]
+    pub fn local_coefficient(&self) -> f64 {
+        match *self {
+            Damping::Local { coefficient } => coefficient,
             _ => 0.0,
         }
     }

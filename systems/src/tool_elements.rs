@@ -26,7 +26,7 @@ use crate::dim::Spatial;
 use crate::heat::tool_body::lattice_centres;
 use crate::interaction::{carry_shear, ContactRecord, PairForce, PairKinematics};
 use crate::neighbours::NeighbourList;
-use crate::params::{Damping, Dimension, SimClock};
+use crate::params::{Damping, Dashpot, Dimension, SimClock};
 use crate::particles::Particles;
 use crate::plugin::Physics;
 use crate::tools::{
@@ -322,7 +322,8 @@ fn element_contact(
         distance,
         relative_velocity: tool_velocity - (p.velocity[i] + p.angular_velocity[i].cross(n * r)),
     };
-    let dashpot = damping.normal_dashpot(|| p.mass[i], tool.law.kn);
+    let law = &tool.law;
+    let dashpot = Dashpot::of(damping, law.damping_ratio, law.kn, law.kt, || p.mass[i]);
     let out = frictional_contact::<Spatial>(&kin, r, re, &tool.law, dashpot, *shear, clock.dt);
     *shear = out.shear;
     let touch = ToolTouch {

@@ -13,7 +13,7 @@ use crate::contacts::frictional_contact;
 use crate::dim::Spatial;
 use crate::interaction::{carry_shear, ContactRecord, PairForce, PairKinematics};
 use crate::neighbours::NeighbourList;
-use crate::params::{ContactLaw, Damping, SimClock};
+use crate::params::{ContactLaw, Damping, Dashpot, SimClock};
 use crate::particles::Particles;
 use crate::plugin::Physics;
 use crate::tool_elements::ToolElements;
@@ -449,7 +449,9 @@ pub fn tool_forces(
                         relative_velocity: tool_velocity
                             - (p.velocity[i] + p.angular_velocity[i].cross(arm)),
                     };
-                    let dashpot = damping.normal_dashpot(|| p.mass[i], tool.law.kn);
+                    let law = &tool.law;
+                    let dashpot =
+                        Dashpot::of(&damping, law.damping_ratio, law.kn, law.kt, || p.mass[i]);
                     let out = frictional_contact::<Spatial>(
                         &kin, r, 0.0, &tool.law, dashpot, *shear, clock.dt,
                     );

@@ -9,7 +9,7 @@ use crate::contacts::frictional_contact;
 use crate::dim::Spatial;
 use crate::interaction::{carry_shear, ContactRecord, PairForce, PairKinematics};
 use crate::neighbours::NeighbourList;
-use crate::params::{ContactLaw, Damping, SimClock};
+use crate::params::{ContactLaw, Damping, Dashpot, SimClock};
 use crate::particles::Particles;
 use crate::plugin::Physics;
 use crate::{Simulation, Stage};
@@ -189,7 +189,9 @@ pub fn wall_forces(
                         relative_velocity: wall.velocity
                             - (p.velocity[i] + p.angular_velocity[i].cross(arm)),
                     };
-                    let dashpot = damping.normal_dashpot(|| p.mass[i], wall.law.kn);
+                    let law = &wall.law;
+                    let dashpot =
+                        Dashpot::of(&damping, law.damping_ratio, law.kn, law.kt, || p.mass[i]);
                     let out = frictional_contact::<Spatial>(
                         &kin, r, 0.0, &wall.law, dashpot, *shear, clock.dt,
                     );

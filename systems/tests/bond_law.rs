@@ -17,6 +17,7 @@ fn law(rn: f64, rt: f64) -> BondLaw {
         kt: KT,
         rn,
         rt,
+        damping_ratio: 0.0,
     }
 }
 

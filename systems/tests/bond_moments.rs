@@ -43,7 +43,13 @@ fn section(dim: Dimension) -> (f64, f64, f64) {
 /// relative rotation grows by 2w per unit time with no relative sliding at the bond.
 fn spun_pair(dim: Dimension, axis: DVec3, w: f64, (rn, rt): (f64, f64), beta: f64) -> Simulation {
     let (kn, kt) = stiffness(dim);
-    let law = BondLaw { kn, kt, rn, rt };
+    let law = BondLaw {
+        kn,
+        kt,
+        rn,
+        rt,
+        damping_ratio: 0.0,
+    };
     let mut sim = assembly(
         dim,
         material(kn, kt, 0.5),
@@ -183,6 +189,7 @@ fn cantilever_deflection(dim: Dimension, n: usize, load: f64) -> (f64, f64) {
         kt,
         rn: 1e30,
         rt: 1e30,
+        damping_ratio: 0.0,
     };
     let centres: Vec<DVec3> = (0..=n)
         .map(|k| DVec3::new(2.0 * R * k as f64, 0.0, 0.0))

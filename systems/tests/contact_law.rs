@@ -74,6 +74,7 @@ fn sliding_particle_on_a_frictional_wall_starts_rolling_at_the_analytic_speed() 
             kn: 1e7,
             kt: 1e7,
             friction: mu,
+            damping_ratio: 0.0,
         };
         let floor = Wall::new("floor", DVec3::ZERO, DVec3::Y, DVec3::ZERO, law);
         let m = DENSITY * dim.particle_volume(R);

@@ -50,6 +50,7 @@ fn strong() -> BondLaw {
         kt: 1e8,
         rn: 1e30,
         rt: 1e30,
+        damping_ratio: 0.0,
     }
 }
 
@@ -324,6 +325,7 @@ fn plate_and_particle(
         kn: 1e8,
         kt: 1e8,
         friction: 0.5,
+        damping_ratio: 0.0,
     };
     let tool = Tool::new(
         "plate",

@@ -75,13 +75,20 @@ fn planar_bond_and_contact_laws_equal_the_general_ones_bit_for_bit() {
         kt: 2e9,
         rn: 3e4,
         rt: 3e4,
+        damping_ratio: 0.0,
     };
     let contact = ContactLaw {
         kn: 1e10,
         kt: 2e9,
         friction: 0.5,
+        damping_ratio: 0.0,
     };
-    let (dt, dashpot) = (1e-7, 30.0);
+    let dt = 1e-7;
+    // Both dashpots on, so that the planar arithmetic of each is checked.
+    let dashpot = rockcut_systems::params::Dashpot {
+        normal: 30.0,
+        tangential: 20.0,
+    };
     for _ in 0..500 {
         let normal = {
             let a = u(std::f64::consts::PI);

@@ -20,6 +20,8 @@ pub fn material(kn: f64, kt: f64, friction: f64) -> Material {
         rn: 1e30,
         rt: 1e30,
         friction,
+        contact_damping_ratio: 0.0,
+        bond_damping_ratio: 0.0,
     }
 }
 
