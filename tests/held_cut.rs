@@ -1,8 +1,6 @@
 //! Cuts of a held specimen: the supports keep their particles in place and record their
-//! reactions, the contacts' dashpots dissipate, and the energy ledger closes: within 1e-3 of
-//! the work in a compression test, within 1e-2 in the 2D and 3D cuts (measured 4.6e-3 and
-//! 5.2e-3: the energy the explicit step creates as tool contacts start and end between two
-//! steps is not yet booked, as it is for rock contacts; docs/dissipation.md).
+//! reactions, the contacts' dashpots dissipate, and the energy ledger closes within 1e-3 of
+//! the work in a 2D cut, a 3D cut and a compression test.
 
 use std::path::Path;
 

@@ -375,6 +375,7 @@ pub fn account_energy<D: Dim>(
         let mut strain_walls = 0.0;
         for (wall, load, wc) in &walls {
             t.wall_work -= load.force.dot(wall.velocity) * dt;
+            t.contact_events += load.contact_events;
             for (i, r) in &wc.records {
                 t.friction_rock_wall += r.slip_energy;
                 let i = *i as usize;
@@ -390,6 +391,7 @@ pub fn account_energy<D: Dim>(
         let (mut tool_work, mut strain_tools) = (0.0, 0.0);
         for (tool, load, tc, elements) in &tools {
             tool_work += load.work;
+            t.contact_events += load.contact_events;
             for r in &tc.records {
                 t.friction_rock_tool += r.record.slip_energy;
                 let i = r.particle as usize;

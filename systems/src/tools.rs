@@ -9,7 +9,7 @@ use bevy_ecs::prelude::*;
 use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 
-use crate::contacts::frictional_contact;
+use crate::contacts::{contact_event_energy, frictional_contact};
 use crate::dim::Spatial;
 use crate::interaction::{carry_shear, ContactRecord, PairForce, PairKinematics};
 use crate::neighbours::NeighbourList;
@@ -197,6 +197,9 @@ pub struct ToolLoad {
     pub power: f64,
     /// Work done on the particles since the start (J).
     pub work: f64,
+    /// Energy the explicit step created as the tool's contacts started and ended in the last
+    /// step (J; see [`crate::contacts::contact_event_energy`]).
+    pub contact_events: f64,
 }
 
 /// The particles that may touch a tool before the next refresh and their tangential history.
@@ -426,18 +429,27 @@ pub fn tool_forces(
         for (tool, facets, mut load, mut history) in &mut tools {
             let p = &*particles;
             let ToolContacts {
-                candidates, shear, ..
+                candidates,
+                shear,
+                records: previous,
+                ..
             } = &mut *history;
-            let contacts: Vec<(PairForce, DVec3, ToolContactRecord)> = candidates
+            let previous = &*previous;
+            let stepped: Vec<(Option<(PairForce, DVec3, ToolContactRecord)>, f64)> = candidates
                 .par_iter()
                 .zip(shear.par_iter_mut())
                 .with_min_len(64)
-                .filter_map(|(&i, shear)| {
+                .map(|(&i, shear)| {
+                    let before = previous
+                        .binary_search_by_key(&i, |r| r.particle)
+                        .ok()
+                        .map(|k| &previous[k]);
                     let i = i as usize;
                     let r = p.radius[i];
                     let Some(touch) = tool_contact_geometry(tool, facets, p.position[i], r) else {
                         *shear = DVec3::ZERO;
-                        return None;
+                        let event = before.map_or(0.0, |b| parting_energy(tool, facets, p, i, b));
+                        return (None, event);
                     };
                     let (normal, overlap, point) = (touch.normal, touch.overlap, touch.point);
                     // The tool plays particle j with zero radius beyond the contact point.
@@ -448,6 +460,11 @@ pub fn tool_forces(
                         distance: r - overlap,
                         relative_velocity: tool_velocity
                             - (p.velocity[i] + p.angular_velocity[i].cross(arm)),
+                    };
+                    let event = if before.is_some() {
+                        0.0
+                    } else {
+                        contact_event_energy::<Spatial>(&kin, r, tool.law.kn, false, clock.dt)
                     };
                     let law = &tool.law;
                     let dashpot =
@@ -461,13 +478,33 @@ pub fn tool_forces(
                         touch,
                         record: out.record.following(&ContactRecord::default(), clock.dt),
                     };
-                    Some((out.force, tool_velocity, record))
+                    (Some((out.force, tool_velocity, record)), event)
                 })
                 .collect();
+            load.contact_events = stepped.iter().map(|s| s.1).sum();
+            let contacts: Vec<_> = stepped.into_iter().filter_map(|s| s.0).collect();
             let records = &mut history.records;
             apply_contacts(tool, contacts, &mut particles, &mut load, records, clock.dt);
         }
     }
+}
+
+/// The energy the explicit step created as particle `i`, touching the tool at the last step as
+/// `before` says, parted from it in this one (J): −½ kn q′ q (see
+/// [`crate::contacts::contact_event_energy`]), with q the gap to the surface now and q′ the
+/// last step's overlap.
+fn parting_energy(
+    tool: &Tool,
+    facets: &ToolFacets,
+    p: &Particles,
+    i: usize,
+    before: &ToolContactRecord,
+) -> f64 {
+    let gap = signed_distance(tool, facets, p.position[i]) - p.radius[i];
+    if !gap.is_finite() {
+        return 0.0;
+    }
+    0.5 * tool.law.kn * before.touch.overlap * gap.max(0.0)
 }
 
 /// Adds the step's tool contacts (pair force, tool velocity at the contact, record; in
@@ -483,6 +520,7 @@ pub fn apply_contacts(
 ) {
     let mut sum = ToolLoad {
         work: load.work,
+        contact_events: load.contact_events,
         ..ToolLoad::default()
     };
     records.clear();

@@ -5,7 +5,7 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::contacts::frictional_contact;
+use crate::contacts::{contact_event_energy, frictional_contact};
 use crate::dim::Spatial;
 use crate::interaction::{carry_shear, ContactRecord, PairForce, PairKinematics};
 use crate::neighbours::NeighbourList;
@@ -58,6 +58,9 @@ pub struct WallLoad {
     pub force: DVec3,
     pub moment: DVec3,
     pub contacts: usize,
+    /// Energy the explicit step created as the wall's contacts started and ended in the last
+    /// step (J; see [`crate::contacts::contact_event_energy`]).
+    pub contact_events: f64,
 }
 
 /// The wall entities in the order the scene lists them.
@@ -166,20 +169,21 @@ pub fn wall_forces(
         for (wall, mut load, mut history) in &mut walls {
             let p = &*particles;
             let WallContacts {
-                candidates, shear, ..
+                candidates,
+                shear,
+                records: previous,
+                ..
             } = &mut *history;
-            let contacts: Vec<(usize, PairForce, ContactRecord)> = candidates
+            let previous = &*previous;
+            let stepped: Vec<(Option<(usize, PairForce, ContactRecord)>, f64)> = candidates
                 .par_iter()
                 .zip(shear.par_iter_mut())
                 .with_min_len(256)
-                .filter_map(|(&i, shear)| {
+                .map(|(&i, shear)| {
+                    let was_touching = previous.binary_search_by_key(&i, |r| r.0).is_ok();
                     let i = i as usize;
                     let (x, r) = (p.position[i], p.radius[i]);
                     let distance = (x - wall.point).dot(wall.normal);
-                    if distance >= r {
-                        *shear = DVec3::ZERO;
-                        return None;
-                    }
                     // The wall plays particle j with zero radius, on the far side of −normal.
                     let toward_wall = -wall.normal;
                     let arm = toward_wall * r;
@@ -189,6 +193,17 @@ pub fn wall_forces(
                         relative_velocity: wall.velocity
                             - (p.velocity[i] + p.angular_velocity[i].cross(arm)),
                     };
+                    let event = contact_event_energy::<Spatial>(
+                        &kin,
+                        r,
+                        wall.law.kn,
+                        was_touching,
+                        clock.dt,
+                    );
+                    if distance >= r {
+                        *shear = DVec3::ZERO;
+                        return (None, event);
+                    }
                     let law = &wall.law;
                     let dashpot =
                         Dashpot::of(&damping, law.damping_ratio, law.kn, law.kt, || p.mass[i]);
@@ -197,10 +212,15 @@ pub fn wall_forces(
                     );
                     *shear = out.shear;
                     let record = out.record.following(&ContactRecord::default(), clock.dt);
-                    Some((i, out.force, record))
+                    (Some((i, out.force, record)), event)
                 })
                 .collect();
-            let mut sum = WallLoad::default();
+            let contact_events = stepped.iter().map(|s| s.1).sum();
+            let contacts = stepped.into_iter().filter_map(|s| s.0);
+            let mut sum = WallLoad {
+                contact_events,
+                ..WallLoad::default()
+            };
             let p = &mut *particles;
             history.records.clear();
             for (i, f, record) in contacts {
