@@ -271,29 +271,42 @@ pub struct WallForceSummary {
     pub final_force_n: [f64; 3],
 }
 
+impl WallSeries {
+    /// The force of row `r` (N).
+    fn force(r: &[f64; 7]) -> DVec3 {
+        DVec3::new(r[1], r[2], r[3])
+    }
+
+    /// Largest |F| over the series (N).
+    pub fn peak_force(&self) -> f64 {
+        self.rows
+            .iter()
+            .map(|r| Self::force(r).length())
+            .fold(0.0, f64::max)
+    }
+
+    /// Mean force vector over the series (N).
+    pub fn mean_force(&self) -> DVec3 {
+        self.rows.iter().map(Self::force).sum::<DVec3>() / self.rows.len().max(1) as f64
+    }
+}
+
 impl WallForceSummary {
     pub fn of(series: &WallSeries) -> Self {
-        let force = |r: &[f64; 7]| DVec3::new(r[1], r[2], r[3]);
-        let n = series.rows.len().max(1) as f64;
-        let mean = series.rows.iter().map(force).sum::<DVec3>() / n;
         Self {
             name: series.name.clone(),
             samples: series.rows.len(),
-            peak_force_n: series
-                .rows
-                .iter()
-                .map(|r| force(r).length())
-                .fold(0.0, f64::max),
+            peak_force_n: series.peak_force(),
             peak_normal_force_n: series
                 .rows
                 .iter()
-                .map(|r| -force(r).dot(series.normal))
+                .map(|r| -WallSeries::force(r).dot(series.normal))
                 .fold(0.0, f64::max),
-            mean_force_n: mean.to_array(),
+            mean_force_n: series.mean_force().to_array(),
             final_force_n: series
                 .rows
                 .last()
-                .map(|r| force(r).to_array())
+                .map(|r| WallSeries::force(r).to_array())
                 .unwrap_or_default(),
         }
     }

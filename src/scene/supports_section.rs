@@ -216,19 +216,13 @@ pub struct SupportSummary {
 
 impl SupportSummary {
     pub fn of(series: &WallSeries, support: &Support, work: f64) -> Self {
-        let force = |r: &[f64; 7]| DVec3::new(r[1], r[2], r[3]);
-        let n = series.rows.len().max(1) as f64;
         let last = series.rows.last().copied().unwrap_or_default();
         Self {
             name: support.name.clone(),
             particles: support.particles.len(),
             samples: series.rows.len(),
-            peak_force_n: series
-                .rows
-                .iter()
-                .map(|r| force(r).length())
-                .fold(0.0, f64::max),
-            mean_force_n: (series.rows.iter().map(force).sum::<DVec3>() / n).to_array(),
+            peak_force_n: series.peak_force(),
+            mean_force_n: series.mean_force().to_array(),
             final_force_n: [last[1], last[2], last[3]],
             final_moment_n_m: [last[4], last[5], last[6]],
             work_j: work,
