@@ -436,6 +436,14 @@ fn check(path: &std::path::Path) -> Result<(), AppError> {
         );
     }
     println!("  bonds          {}", setup.bonds.list.len());
+    for support in prepared.supports.iter().flat_map(|s| &s.0) {
+        println!(
+            "  support        \"{}\": {} particles, velocity {} m/s",
+            support.name,
+            support.particles.len(),
+            support.velocity
+        );
+    }
     for (name, m) in &s.materials {
         if let Some(moments) = m.moments {
             println!(

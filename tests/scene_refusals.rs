@@ -199,3 +199,43 @@ fn a_3d_tool_inside_the_rock_is_refused() {
     .to_string();
     says(&e, &["starts inside the rock"]);
 }
+
+#[test]
+fn supports_that_hold_nothing_or_clash_are_refused() {
+    let output = "    output: (";
+    let empty = refusal(
+        output,
+        "    supports: [(name: \"base\", region: Box(min: (1.0, 1.0, 0.0), max: (2.0, 2.0, 0.0)))],\n    output: (",
+    );
+    says(
+        &empty,
+        &["support \"base\"", "holds no particle", "enlarge"],
+    );
+    let clash = refusal(
+        output,
+        "    supports: [(name: \"base\", region: Face(face: YMin, depth: 1.0e-3)),\n      (name: \"push\", region: Face(face: XMin, depth: 1.0e-3), velocity: (0.1, 0.0, 0.0))],\n    output: (",
+    );
+    says(
+        &clash,
+        &["support \"push\"", "another velocity", "disjoint"],
+    );
+    let named = refusal(
+        output,
+        "    supports: [(name: \"floor\", region: Face(face: YMin, depth: 1.0e-3))],\n    output: (",
+    );
+    says(&named, &["another support, wall or tool has this name"]);
+    let specimen = refusal(
+        output,
+        "    supports: [(name: \"base\", region: Face(face: YMin, depth: 1.0e-3, specimen: 3))],\n    output: (",
+    );
+    says(&specimen, &["specimen 3 does not exist"]);
+}
+
+#[test]
+fn restitution_outside_its_range_is_refused() {
+    let e = refusal(
+        "friction: 0.5),\n    },",
+        "friction: 0.5, restitution: 1.5),\n    },",
+    );
+    says(&e, &["coefficient of restitution lies in (0, 1]"]);
+}

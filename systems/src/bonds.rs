@@ -98,15 +98,15 @@ pub fn bond_law<D: Dim>(
         };
     }
     let normal_velocity = kin.normal_velocity::<D>();
-    let normal_force = elastic_normal + dashpot.normal * normal_velocity;
+    let normal_damping = (dashpot.normal + dashpot.viscous) * normal_velocity;
+    let normal_force = elastic_normal + normal_damping;
     let tangential_damping = if dashpot.tangential > 0.0 {
         dashpot.tangential * D::tangential(kin.relative_velocity, kin.normal)
     } else {
         DVec3::ZERO
     };
     let tangential = elastic_tangential + tangential_damping;
-    let dashpot_force =
-        D::in_plane(kin.normal * (dashpot.normal * normal_velocity) + tangential_damping);
+    let dashpot_force = D::in_plane(kin.normal * normal_damping + tangential_damping);
     BondOutcome {
         force: PairForce::new::<D>(kin, normal_force, tangential),
         shear,

@@ -22,9 +22,10 @@ pub struct ContactOutcome {
     pub record: ContactRecord,
 }
 
-/// Frictional contact law: Fn = kn·un + cn·u̇n for un < 0 (nothing once the particles part),
-/// the tangential spring and dashpot kt·u_t + ct·v_t limited by Coulomb's μ·max(−Fn, 0). The
-/// dashpots (`dashpot`, N·s/m) act as long as the particles overlap, as in the linear
+/// Frictional contact law: Fn = min(kn·un + cv·u̇n, 0) + cn·u̇n for un < 0 (nothing once the
+/// particles part), the tangential spring and dashpot kt·u_t + ct·v_t limited by Coulomb's
+/// μ·max(−Fn, 0). The global viscous dashpot cv only reduces the repulsion; the contact's own
+/// dashpots (`dashpot`, N·s/m, from its restitution) act as long as the particles overlap, as in the linear
 /// spring–dashpot of Cundall & Strack and LIGGGHTS' Hooke model: that is what makes a normal
 /// impact leave at e times its approach speed. While sliding the whole tangential force is
 /// friction, μ|Fn| along the trial force, and the spring holds it (the tangential dashpot
@@ -58,36 +59,27 @@ pub fn frictional_contact<D: Dim>(
         };
     }
     let normal_velocity = kin.normal_velocity::<D>();
-    let normal_force = law.kn * un + dashpot.normal * normal_velocity;
+    let normal_force = (law.kn * un + dashpot.viscous * normal_velocity).min(0.0)
+        + dashpot.normal * normal_velocity;
     let slip_velocity = D::tangential(kin.relative_velocity, kin.normal);
     let previous_shear = shear;
     let mut shear = advance_shear::<D>(shear, kin.normal, kin.relative_velocity, dt);
     let limit = law.friction * (-normal_force).max(0.0);
-    let trial = law.kt * shear + dashpot.tangential * slip_velocity;
-    let trial_length = D::length_squared(trial).sqrt();
-    let sliding = trial_length > limit;
-    let mut slip_energy = 0.0;
-    let tangential = if sliding {
-        let limited = trial
-            * if trial_length > 0.0 {
-                limit / trial_length
-            } else {
-                0.0
-            };
-        let limited_shear = if law.kt > 0.0 {
-            limited / law.kt
-        } else {
-            DVec3::ZERO
-        };
-        let before = D::tangential(previous_shear, kin.normal);
-        slip_energy = slider_loss::<D>(law.kt, before, shear, limited_shear);
-        shear = limited_shear;
-        limited
+    let before = D::tangential(previous_shear, kin.normal);
+    let (tangential, limited_shear, sliding) = if dashpot.tangential == 0.0 {
+        spring_slider::<D>(law.kt, shear, limit)
     } else {
-        trial
+        damped_slider::<D>(law.kt, shear, dashpot.tangential * slip_velocity, limit)
     };
-    // The dashpots' force on i: cn·u̇n along n and, while sticking, ct·v_t.
-    let dashpot_force = dashpot.normal * normal_velocity * kin.normal
+    let slip_energy = if sliding {
+        slider_loss::<D>(law.kt, before, shear, limited_shear)
+    } else {
+        0.0
+    };
+    shear = limited_shear;
+    // The dashpots' force on i: what the normal force holds beyond the spring's kn·un, and
+    // while sticking ct·v_t.
+    let dashpot_force = (normal_force - law.kn * un) * kin.normal
         + if sliding {
             DVec3::ZERO
         } else {
@@ -107,6 +99,45 @@ pub fn frictional_contact<D: Dim>(
             slip_energy,
             event_energy: 0.0,
         },
+    }
+}
+
+/// The tangential spring kt·u* under Coulomb's `limit`: (force on i, the spring's displacement
+/// after the step, sliding).
+#[inline]
+fn spring_slider<D: Dim>(kt: f64, trial: DVec3, limit: f64) -> (DVec3, DVec3, bool) {
+    let trial_force = kt * D::length_squared(trial).sqrt();
+    if trial_force > limit {
+        let shear = trial
+            * if trial_force > 0.0 {
+                limit / trial_force
+            } else {
+                0.0
+            };
+        (kt * shear, shear, true)
+    } else {
+        (kt * trial, trial, false)
+    }
+}
+
+/// [`spring_slider`] with a tangential dashpot's force `damping` beside the spring: while
+/// sticking the force is kt·u* + damping; sliding, the whole force is friction, μ|Fn| along
+/// the trial force, held by the spring.
+#[inline]
+fn damped_slider<D: Dim>(
+    kt: f64,
+    trial: DVec3,
+    damping: DVec3,
+    limit: f64,
+) -> (DVec3, DVec3, bool) {
+    let force = kt * trial + damping;
+    let length = D::length_squared(force).sqrt();
+    if length > limit {
+        let limited = force * if length > 0.0 { limit / length } else { 0.0 };
+        let shear = if kt > 0.0 { limited / kt } else { DVec3::ZERO };
+        (limited, shear, true)
+    } else {
+        (force, trial, false)
     }
 }
 

@@ -95,17 +95,21 @@ pub fn damping_ratio_of_restitution(e: f64) -> f64 {
     -l / (std::f64::consts::PI.powi(2) + l * l).sqrt()
 }
 
-/// Normal and tangential dashpot coefficients of one pair (N·s/m).
+/// The dashpot coefficients of one pair (N·s/m): the pair's own (from its restitution or
+/// damping ratio) on the normal and tangential springs, and the global `Viscous` one on the
+/// normal spring.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Dashpot {
     pub normal: f64,
     pub tangential: f64,
+    /// The global `Viscous` dashpot; on an unbonded contact it may reduce the repulsion but
+    /// never turn it into attraction, as it always has.
+    pub viscous: f64,
 }
 
 impl Dashpot {
     /// c = 2ζ√(m*·k) on each spring for a pair of reduced mass `m_eff()` (only computed when a
-    /// dashpot is there), with the pair's own ratio ζ = `ratio` on both and the global
-    /// `Viscous` ratio added on the normal one.
+    /// dashpot is there), with the pair's own ratio ζ = `ratio` and the global `Viscous` ratio.
     #[inline]
     pub fn of(
         damping: &Damping,
@@ -114,14 +118,16 @@ impl Dashpot {
         kt: f64,
         m_eff: impl FnOnce() -> f64,
     ) -> Self {
-        let normal_ratio = ratio + damping.viscous_ratio();
-        if normal_ratio == 0.0 {
+        let viscous = damping.viscous_ratio();
+        if ratio == 0.0 && viscous == 0.0 {
             return Self::default();
         }
         let m = m_eff();
+        let normal_scale = 2.0 * (m * kn).sqrt();
         Self {
-            normal: 2.0 * normal_ratio * (m * kn).sqrt(),
+            normal: ratio * normal_scale,
             tangential: 2.0 * ratio * (m * kt).sqrt(),
+            viscous: viscous * normal_scale,
         }
     }
 }

@@ -88,6 +88,7 @@ fn planar_bond_and_contact_laws_equal_the_general_ones_bit_for_bit() {
     let dashpot = rockcut_systems::params::Dashpot {
         normal: 30.0,
         tangential: 20.0,
+        viscous: 10.0,
     };
     for _ in 0..500 {
         let normal = {
