@@ -418,6 +418,10 @@ pub fn tool_contact_geometry(
     })
 }
 
+/// One tool contact of a step: the pair force, the tool's velocity at the contact and the
+/// record.
+type StepContact = (PairForce, DVec3, ToolContactRecord);
+
 /// Forces stage: frictional contact of every candidate particle with every surface tool.
 pub fn tool_forces(
     clock: Res<SimClock>,
@@ -435,7 +439,7 @@ pub fn tool_forces(
                 ..
             } = &mut *history;
             let previous = &*previous;
-            let stepped: Vec<(Option<(PairForce, DVec3, ToolContactRecord)>, f64)> = candidates
+            let stepped: Vec<(Option<StepContact>, f64)> = candidates
                 .par_iter()
                 .zip(shear.par_iter_mut())
                 .with_min_len(64)

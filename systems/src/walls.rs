@@ -158,6 +158,9 @@ pub fn move_walls(clock: Res<SimClock>, mut walls: Query<&mut Wall>) {
     }
 }
 
+/// One wall contact of a step: the particle, the pair force and the record.
+type WallStepContact = (usize, PairForce, ContactRecord);
+
 /// Forces stage: frictional contact of every candidate particle with every wall.
 pub fn wall_forces(
     clock: Res<SimClock>,
@@ -175,7 +178,7 @@ pub fn wall_forces(
                 ..
             } = &mut *history;
             let previous = &*previous;
-            let stepped: Vec<(Option<(usize, PairForce, ContactRecord)>, f64)> = candidates
+            let stepped: Vec<(Option<WallStepContact>, f64)> = candidates
                 .par_iter()
                 .zip(shear.par_iter_mut())
                 .with_min_len(256)
