@@ -1,6 +1,8 @@
 //! Cuts of a held specimen: the supports keep their particles in place and record their
-//! reactions, the contacts' dashpots dissipate, and the energy ledger closes within 1e-3 of
-//! the work in a 2D cut, a 3D cut and a compression test.
+//! reactions, the contacts' dashpots dissipate, and the energy ledger closes: within 1e-3 of
+//! the work in a compression test (issue 26's target); in the 2D and 3D cuts it does not reach
+//! that yet (measured 4.7e-3 and 5.2e-3, docs/dissipation.md), and is checked within 1e-2, the
+//! level it holds, so that a ledger broken further fails.
 
 use std::path::Path;
 
@@ -78,26 +80,25 @@ fn check_held(sim: &Simulation, what: &str) {
     assert!(sim.bonds().broken_count() > 20, "{what}: the pick cuts");
 }
 
-#[test]
-fn held_2d_cut_keeps_its_books() {
-    let sim = held_cut("tests/scenes/small_pick_2d.ron", "sandstone", 0.019);
-    check_held(&sim, "2D");
+/// A held small cut: its supports hold and carry load, the pick cuts, the ledger closes.
+fn check_cut(scene: &str, rock: &str, far_end: f64, what: &str) {
+    let sim = held_cut(scene, rock, far_end);
+    check_held(&sim, what);
     let error = ledger_error(&sim);
     assert!(
         error < 1e-2,
-        "2D cut: the ledger is off by {error:e} of the work"
+        "{what} cut: the ledger is off by {error:e} of the work"
     );
 }
 
 #[test]
+fn held_2d_cut_keeps_its_books() {
+    check_cut("tests/scenes/small_pick_2d.ron", "sandstone", 0.019, "2D");
+}
+
+#[test]
 fn held_3d_cut_keeps_its_books() {
-    let sim = held_cut("tests/scenes/small_pick_3d.ron", "rock", 0.015);
-    check_held(&sim, "3D");
-    let error = ledger_error(&sim);
-    assert!(
-        error < 1e-2,
-        "3D cut: the ledger is off by {error:e} of the work"
-    );
+    check_cut("tests/scenes/small_pick_3d.ron", "rock", 0.015, "3D");
 }
 
 #[test]

@@ -148,14 +148,23 @@ fn add_ledger<D: Dim>(schedule: &mut Schedule) {
     );
 }
 
-/// A deterministic parallel sum: fixed chunks summed in parallel, then in order.
-fn chunked_sum<T: Sync>(items: &[T], f: impl Fn(&T) -> f64 + Sync) -> f64 {
-    items
-        .par_chunks(4096)
-        .map(|c| c.iter().map(&f).sum::<f64>())
+/// Items a chunk of the deterministic sums holds.
+const CHUNK: usize = 4096;
+
+/// A deterministic parallel sum of `f(k)` for k in 0..n: fixed chunks summed in parallel, then
+/// in order (the same bits on any thread count).
+fn indexed_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+    (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum::<f64>())
         .collect::<Vec<f64>>()
         .into_iter()
         .sum()
+}
+
+/// [`indexed_sum`] over the items of a slice.
+fn chunked_sum<T: Sync>(items: &[T], f: impl Fn(&T) -> f64 + Sync) -> f64 {
+    indexed_sum(items.len(), |k| f(&items[k]))
 }
 
 /// The step's mean velocity of j's surface relative to i's at their contact (m/s): the two
@@ -183,10 +192,9 @@ fn pair_losses(
     next: &Prediction,
     dt: f64,
 ) -> [f64; 4] {
-    let idx: Vec<usize> = (0..records.len()).collect();
     [
         chunked_sum(records, |r| r.slip_energy),
-        chunked_sum(&idx, |&k| {
+        indexed_sum(records.len(), |k| {
             let f = records[k].dashpot_force;
             if f == DVec3::ZERO {
                 return 0.0;
@@ -277,11 +285,10 @@ fn rock_energies<D: Dim>(
     materials: &Materials,
     moments: Option<&BondMoments>,
 ) -> [f64; 4] {
-    let idx: Vec<usize> = (0..p.len()).collect();
-    let translation = chunked_sum(&idx, |&i| {
+    let translation = indexed_sum(p.len(), |i| {
         0.5 * p.mass[i] * D::dot(p.velocity[i], predicted.velocity[i])
     });
-    let rotation = chunked_sum(&idx, |&i| {
+    let rotation = indexed_sum(p.len(), |i| {
         0.5 * p.inertia[i] * p.angular_velocity[i].dot(predicted.angular_velocity[i])
     });
     let contact_energy = |i: u32, j: u32, shear: DVec3| {
@@ -293,8 +300,7 @@ fn rock_energies<D: Dim>(
         let law = materials.contact_law(p.material[i], p.material[j]);
         0.5 * (law.kn * un * un + law.kt * D::length_squared(shear))
     };
-    let bond_list: Vec<usize> = (0..bonds.list.len()).collect();
-    let strain_bonds = chunked_sum(&bond_list, |&k| {
+    let strain_bonds = indexed_sum(bonds.list.len(), |k| {
         let b = &bonds.list[k];
         if !b.intact {
             return 0.0;
@@ -307,7 +313,7 @@ fn rock_energies<D: Dim>(
         });
         0.5 * (law.kn * un * un + law.kt * D::length_squared(b.shear)) + moment
     });
-    let broken = chunked_sum(&bond_list, |&k| {
+    let broken = indexed_sum(bonds.list.len(), |k| {
         let b = &bonds.list[k];
         if b.intact {
             0.0
@@ -325,6 +331,62 @@ type ToolView<'a> = (
     &'a ToolContacts,
     Option<&'a ElementContacts>,
 );
+
+/// The walls' share of the step: their work, contact events, friction and dashpot losses into
+/// `t`; returns their contacts' strain energy now (J).
+fn book_walls(
+    t: &mut EnergyTerms,
+    walls: &Query<(&Wall, &WallLoad, &WallContacts)>,
+    p: &Particles,
+    predicted: &Prediction,
+    dt: f64,
+) -> f64 {
+    let mut strain = 0.0;
+    for (wall, load, wc) in walls {
+        t.wall_work -= load.force.dot(wall.velocity) * dt;
+        t.contact_events += load.contact_events;
+        for (i, r) in &wc.records {
+            t.friction_rock_wall += r.slip_energy;
+            let i = *i as usize;
+            let arm = -wall.normal * p.radius[i];
+            t.dashpots +=
+                body_dashpot_loss(p, predicted, i, arm, wall.velocity, r.dashpot_force, dt);
+            let overlap = p.radius[i] - (p.position[i] - wall.point).dot(wall.normal);
+            strain += 0.5 * wall.law.kn * overlap * overlap;
+        }
+        strain += 0.5 * wall.law.kt * wc.shear.iter().map(|u| u.length_squared()).sum::<f64>();
+    }
+    strain
+}
+
+/// The tools' share of the step: contact events, friction and dashpot losses into `t`;
+/// returns their work so far and their contacts' strain energy now (J).
+fn book_tools(
+    t: &mut EnergyTerms,
+    tools: &Query<ToolView>,
+    p: &Particles,
+    predicted: &Prediction,
+    time: f64,
+    dt: f64,
+) -> (f64, f64) {
+    let (mut work, mut strain) = (0.0, 0.0);
+    for (tool, load, tc, elements) in tools {
+        work += load.work;
+        t.contact_events += load.contact_events;
+        for r in &tc.records {
+            t.friction_rock_tool += r.record.slip_energy;
+            let i = r.particle as usize;
+            let arm = -r.touch.normal * p.radius[i];
+            let v_tool = tool.velocity_at(r.touch.point, time);
+            t.dashpots +=
+                body_dashpot_loss(p, predicted, i, arm, v_tool, r.record.dashpot_force, dt);
+            strain += 0.5 * tool.law.kn * r.touch.overlap * r.touch.overlap;
+        }
+        let shear = elements.map_or(&tc.shear, |e| &e.shear);
+        strain += 0.5 * tool.law.kt * shear.iter().map(|u| u.length_squared()).sum::<f64>();
+    }
+    (work, strain)
+}
 
 /// Integration stage, before the leapfrog update: the step's dissipations and inputs, and on
 /// sample steps the state's energies (see the module's documentation).
@@ -372,39 +434,8 @@ pub fn account_energy<D: Dim>(
         t.contact_events += rock[0][3] + rock[1][3];
         t.global_damping -= predicted.damping_power * dt;
         t.gravity_work += predicted.gravity_power * dt;
-        let mut strain_walls = 0.0;
-        for (wall, load, wc) in &walls {
-            t.wall_work -= load.force.dot(wall.velocity) * dt;
-            t.contact_events += load.contact_events;
-            for (i, r) in &wc.records {
-                t.friction_rock_wall += r.slip_energy;
-                let i = *i as usize;
-                let arm = -wall.normal * p.radius[i];
-                t.dashpots +=
-                    body_dashpot_loss(p, &predicted, i, arm, wall.velocity, r.dashpot_force, dt);
-                let overlap = p.radius[i] - (p.position[i] - wall.point).dot(wall.normal);
-                strain_walls += 0.5 * wall.law.kn * overlap * overlap;
-            }
-            strain_walls +=
-                0.5 * wall.law.kt * wc.shear.iter().map(|u| u.length_squared()).sum::<f64>();
-        }
-        let (mut tool_work, mut strain_tools) = (0.0, 0.0);
-        for (tool, load, tc, elements) in &tools {
-            tool_work += load.work;
-            t.contact_events += load.contact_events;
-            for r in &tc.records {
-                t.friction_rock_tool += r.record.slip_energy;
-                let i = r.particle as usize;
-                let arm = -r.touch.normal * p.radius[i];
-                let v_tool = tool.velocity_at(r.touch.point, clock.time);
-                t.dashpots +=
-                    body_dashpot_loss(p, &predicted, i, arm, v_tool, r.record.dashpot_force, dt);
-                strain_tools += 0.5 * tool.law.kn * r.touch.overlap * r.touch.overlap;
-            }
-            let shear = elements.map_or(&tc.shear, |e| &e.shear);
-            strain_tools +=
-                0.5 * tool.law.kt * shear.iter().map(|u| u.length_squared()).sum::<f64>();
-        }
+        let strain_walls = book_walls(&mut t, &walls, p, &predicted, dt);
+        let (tool_work, strain_tools) = book_tools(&mut t, &tools, p, &predicted, clock.time, dt);
         ledger.totals = t;
         if !clock.step.is_multiple_of(ledger.interval) {
             continue;

@@ -44,19 +44,20 @@ fn check_closes(sim: &Simulation, what: &str) {
     );
 }
 
+fn last_sample(sim: &Simulation) -> rockcut_systems::energy::EnergyTerms {
+    *sim.world
+        .resource::<EnergyLedger>()
+        .samples
+        .last()
+        .expect("samples")
+}
+
 #[test]
 fn ledger_closes_under_local_damping() {
     for dim in [Dimension::D2, Dimension::D3] {
         let sim = crushed_block(dim, Damping::Local { coefficient: 0.7 }, 1.0, 0.0, 6_000);
         check_closes(&sim, &format!("{dim:?}, Local(0.7)"));
-        let last = sim
-            .world
-            .resource::<EnergyLedger>()
-            .samples
-            .last()
-            .copied()
-            .unwrap();
-        assert!(last.global_damping > 0.0);
+        assert!(last_sample(&sim).global_damping > 0.0);
     }
 }
 
@@ -65,13 +66,7 @@ fn ledger_closes_with_dashpots_and_no_global_damping() {
     for dim in [Dimension::D2, Dimension::D3] {
         let sim = crushed_block(dim, Damping::None, 0.5, 0.05, 6_000);
         check_closes(&sim, &format!("{dim:?}, e = 0.5, ζ_bond = 0.05"));
-        let last = sim
-            .world
-            .resource::<EnergyLedger>()
-            .samples
-            .last()
-            .copied()
-            .unwrap();
+        let last = last_sample(&sim);
         assert!(last.dashpots > 0.0 && last.global_damping == 0.0);
         assert!(
             last.broken_bonds > 0.0,
