@@ -10,6 +10,7 @@ use std::sync::OnceLock;
 
 use rockcut::run::RerunMode;
 use rockcut::run::{run_scene, RunOptions, RunSummary};
+use rockcut::scene::edit::Setting;
 use rockcut::scene::SceneFile;
 
 /// A finished run: its folder (kept for the test binary's life) and summary.
@@ -19,7 +20,18 @@ struct Run {
 }
 
 fn run(scene: &str) -> Run {
-    let file = SceneFile::load(Path::new(&format!("scenes/{scene}.ron"))).unwrap();
+    run_for(scene, None)
+}
+
+/// The scene cut short at `end` (RON, e.g. `Seconds(0.002)`) when given: the 3D scenes' first
+/// half holds what their tests check, at half the suite's time.
+fn run_for(scene: &str, end: Option<&str>) -> Run {
+    let settings: Vec<Setting> = end
+        .map(|end| format!("time.end={end}").parse().unwrap())
+        .into_iter()
+        .collect();
+    let path = format!("scenes/{scene}.ron");
+    let file = SceneFile::load_with(Path::new(&path), &settings).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let options = RunOptions {
         out: dir.path().to_owned(),
@@ -145,7 +157,8 @@ fn roadheader_pick_heats_and_wears_at_the_contact_zone() {
 
 #[test]
 fn lab_pick_3d_gives_three_force_components_and_wears_its_copper_tip() {
-    let run = run("lab_pick_3d_quick");
+    // 2 ms: the apex in the block for 15 mm of its arc.
+    let run = run_for("lab_pick_3d_quick", Some("Seconds(0.002)"));
     let s = &run.summary;
     assert_work_is_cutting_force_times_path(s, 0.6 * 16.6667);
     let (cutting, normal, side) = (
@@ -168,7 +181,8 @@ fn lab_pick_3d_gives_three_force_components_and_wears_its_copper_tip() {
 
 #[test]
 fn disc_cutter_normal_force_exceeds_its_rolling_force() {
-    let run = run("disc_linear_cut_3d_quick");
+    // 2 ms: the disc rolls 20 mm of its 40.
+    let run = run_for("disc_linear_cut_3d_quick", Some("Seconds(0.002)"));
     let s = &run.summary;
     let (rolling, normal) = (component(s, "rolling"), component(s, "normal"));
     // A disc cutter's rolling force is a fraction of its normal force (Rostami's CSM model:

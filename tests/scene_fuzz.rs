@@ -1,14 +1,16 @@
 //! Fuzzing the scene reader: shipped scenes with a number swapped for an extreme one, a
 //! character deleted or inserted, or a line dropped or doubled are read (and, when small,
 //! prepared) without a panic and within seconds: every one is accepted or refused with an error
-//! that names the file. The number of cases follows `PROPTEST_CASES` (default 160), the seed
-//! `ROCKCUT_FUZZ_SEED`.
+//! that names the file. The cases are checked in parallel; their number follows
+//! `PROPTEST_CASES` (default 160), the seed `ROCKCUT_FUZZ_SEED`.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use proptest::prelude::*;
+use proptest::strategy::ValueTree;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+use rayon::prelude::*;
 
 use rockcut::scene::checks::specimen_estimate;
 use rockcut::scene::setup::prepare;
@@ -173,6 +175,24 @@ fn rng() -> TestRng {
     }
 }
 
+/// The case's failure, if any: a panic, a read that took over 30 s, or an error that does not
+/// name the file.
+fn check_case(path: &Path, text: &str, m: &Mutation) -> Option<String> {
+    let mutated = apply(text, m);
+    let change = first_changed_line(text, &mutated);
+    let started = Instant::now();
+    let outcome = std::panic::catch_unwind(|| read_and_prepare(path, mutated));
+    let took = started.elapsed();
+    let place = format!("{}: {change}", path.display());
+    match outcome {
+        Err(_) => Some(format!("{place} panicked")),
+        _ if took >= Duration::from_secs(30) => Some(format!("{place} took {took:?}")),
+        Ok(Err(e)) if !e.contains(".ron") => Some(format!("{place}: {e}")),
+        Ok(_) => None,
+    }
+}
+
+/// The cases are drawn in order from the seeded generator and checked in parallel.
 #[test]
 fn no_mutated_scene_panics_or_hangs() {
     let scenes = scenes();
@@ -180,32 +200,14 @@ fn no_mutated_scene_panics_or_hangs() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(160);
-    let mut runner = TestRunner::new_with_rng(
-        Config {
-            cases,
-            failure_persistence: None,
-            ..Config::default()
-        },
-        rng(),
-    );
+    let mut runner = TestRunner::new_with_rng(Config::default(), rng());
     let strategy = (0..scenes.len(), mutation());
-    runner
-        .run(&strategy, |(k, m)| {
-            let (path, text) = &scenes[k];
-            let mutated = apply(text, &m);
-            let change = first_changed_line(text, &mutated);
-            let started = Instant::now();
-            let outcome = read_and_prepare(path, mutated);
-            let took = started.elapsed();
-            prop_assert!(
-                took < Duration::from_secs(30),
-                "{}: {change} took {took:?}",
-                path.display()
-            );
-            if let Err(e) = outcome {
-                prop_assert!(e.contains(".ron"), "{}: {change}: {e}", path.display());
-            }
-            Ok(())
-        })
-        .unwrap();
+    let drawn: Vec<(usize, Mutation)> = (0..cases)
+        .map(|_| strategy.new_tree(&mut runner).unwrap().current())
+        .collect();
+    let failures: Vec<String> = drawn
+        .par_iter()
+        .filter_map(|(k, m)| check_case(&scenes[*k].0, &scenes[*k].1, m))
+        .collect();
+    assert!(failures.is_empty(), "{failures:#?}");
 }

@@ -771,6 +771,13 @@ impl FacetGrid {
         a.min(b).min(c).cmpge(lo).all() && a.max(b).max(c).cmple(hi).all()
     }
 
+    /// The squared distance from `p` to the box facet `k` is listed over (0 inside it), a lower
+    /// bound of its distance to the facet.
+    fn box_distance_squared(&self, k: usize, p: DVec3) -> f64 {
+        let (lo, hi) = self.listed[k];
+        (lo - p).max(p - hi).max(DVec3::ZERO).length_squared()
+    }
+
     /// The body-frame box the grid covers (min, max).
     pub fn bounds(&self) -> (DVec3, DVec3) {
         let size = DVec3::new(
@@ -845,11 +852,22 @@ impl FacetGrid {
         for ring in 0..=rings {
             self.for_each_cell_in_ring(centre, ring, lo, hi, |c| {
                 for &k in &self.facets[self.start[c] as usize..self.start[c + 1] as usize] {
-                    if !accept(k as usize) {
+                    let k = k as usize;
+                    // A facet whose listed box lies farther than the best point so far cannot
+                    // hold a nearer one (the result is the same as without the test).
+                    let beaten = best
+                        .is_some_and(|b| self.box_distance_squared(k, p) > b.distance * b.distance);
+                    if beaten || !accept(k) {
                         continue;
                     }
-                    let hit = closest_on_facet(surface, k as usize, p);
-                    if best.is_none_or(|b| hit.distance < b.distance) {
+                    let hit = closest_on_facet(surface, k, p);
+                    // Of equally near facets (an edge or a corner they share) the first in the
+                    // surface's order, whatever order the cells are visited in.
+                    let nearer = |b: SurfacePoint| {
+                        hit.distance < b.distance
+                            || (hit.distance == b.distance && hit.facet < b.facet)
+                    };
+                    if best.is_none_or(nearer) {
                         best = Some(hit);
                     }
                 }

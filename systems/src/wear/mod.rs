@@ -257,8 +257,9 @@ impl Physics for WearPlugin {
                 continue;
             }
             let facets = entity.get::<ToolFacets>().expect("a tool has facets");
-            let refined =
-                ToolFacets::new(facets.surface.refined(self.resolution), facets.grid.cell());
+            // Cells about twice the refined facets' size keep a few facets in each.
+            let cell = facets.grid.cell().min(2.0 * self.resolution);
+            let refined = ToolFacets::new(facets.surface.refined(self.resolution), cell);
             let wear = ToolWear::new(materials, &refined);
             entity.insert((refined, wear));
         }
