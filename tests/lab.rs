@@ -4,6 +4,7 @@
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::OnceLock;
 
 use rockcut::lab::calibrate::{
     calibrate, measure, sweep, CalibrationRequest, Relationships, StrengthPriority, SweepPlan,
@@ -32,6 +33,23 @@ fn gap_005_table_and_base(rate: f64) -> (Relationships, RockMaterial) {
 
 fn lab(file: &MaterialFile, test: LabTest) -> LabResult {
     run_lab(file, test, &LabOptions::default(), &AtomicBool::new(false)).expect("lab run")
+}
+
+/// The material most tests load: kn 1.6e10, kt 8e9, Rn = Rt 6e4, at `rate` (1/s).
+fn reference_material(rate: f64) -> MaterialFile {
+    small_material(1.6e10, 8.0e9, 6.0e4, 6.0e4, rate)
+}
+
+/// The reference material's UCS test at 0.125 1/s, run once for the tests that read it.
+fn reference_ucs() -> &'static LabResult {
+    static RUN: OnceLock<LabResult> = OnceLock::new();
+    RUN.get_or_init(|| lab(&reference_material(0.125), LabTest::Ucs))
+}
+
+/// The reference material's Brazilian test at 0.125 1/s, run once for the tests that read it.
+fn reference_brazilian() -> &'static LabResult {
+    static RUN: OnceLock<LabResult> = OnceLock::new();
+    RUN.get_or_init(|| lab(&reference_material(0.125), LabTest::Brazilian))
 }
 
 /// A hexagonal lattice of bonded discs with normal and shear springs is isotropic, with
@@ -142,8 +160,7 @@ fn brazilian_strength_is_two_f_over_pi_d_t_and_the_disc_splits_along_the_loaded_
     let sigma = brazilian_tensile_strength(1.0e4, 0.05, 0.025);
     assert!((sigma - 5.092_958e6).abs() < 1.0, "{sigma}");
 
-    let file = small_material(1.6e10, 8.0e9, 6.0e4, 6.0e4, 0.125);
-    let bt = lab(&file, LabTest::Brazilian);
+    let bt = reference_brazilian();
     assert!(bt.failed, "the disc must split");
     let peak = bt.curve.iter().map(|c| c.force_n).fold(0.0, f64::max);
     let expected = 2.0 * peak / (std::f64::consts::PI * 0.04 * 1.0);
@@ -157,12 +174,9 @@ fn brazilian_strength_is_two_f_over_pi_d_t_and_the_disc_splits_along_the_loaded_
 
 #[test]
 fn halving_the_loading_rate_changes_e_and_the_strengths_by_less_than_3_percent() {
-    let at = |rate| {
-        let file = small_material(1.6e10, 8.0e9, 6.0e4, 6.0e4, rate);
-        (lab(&file, LabTest::Ucs), lab(&file, LabTest::Brazilian))
-    };
-    let (ucs_a, bt_a) = at(0.125);
-    let (ucs_b, bt_b) = at(0.0625);
+    let (ucs_a, bt_a) = (reference_ucs(), reference_brazilian());
+    let slower = reference_material(0.0625);
+    let (ucs_b, bt_b) = (lab(&slower, LabTest::Ucs), lab(&slower, LabTest::Brazilian));
     let change = |a: Option<f64>, b: Option<f64>| (b.unwrap() / a.unwrap() - 1.0).abs();
     for (name, c) in [
         ("E", change(ucs_a.young_modulus_pa, ucs_b.young_modulus_pa)),
@@ -190,8 +204,7 @@ fn halving_the_loading_rate_changes_e_and_the_strengths_by_less_than_3_percent()
 
 #[test]
 fn lab_outputs_hold_the_properties_the_curve_and_a_plot() {
-    let file = small_material(1.6e10, 8.0e9, 6.0e4, 6.0e4, 0.125);
-    let ucs = lab(&file, LabTest::Ucs);
+    let ucs = reference_ucs();
     let dir = tempfile::tempdir().unwrap();
     ucs.write(dir.path()).unwrap();
     let summary: serde_json::Value =
@@ -249,7 +262,7 @@ fn calibration_recovers_the_micro_parameters_of_measured_properties() {
 /// results into its own folder and the series' summary carries the mean.
 #[test]
 fn a_series_of_specimens_reports_the_mean_and_scatter_of_its_packings() {
-    let mut file = small_material(1.6e10, 8.0e9, 6.0e4, 6.0e4, 0.125);
+    let mut file = reference_material(0.125);
     file.material.lab.specimens = 2;
     let stop = AtomicBool::new(false);
     let series = run_lab_series(&file, LabTest::Brazilian, &LabOptions::default(), &stop).unwrap();
@@ -341,7 +354,7 @@ fn an_interrupted_calibration_keeps_its_finished_runs() {
 #[test]
 fn an_interrupted_sweep_keeps_its_finished_rows() {
     // Small specimens loaded fast: only the bookkeeping is under test.
-    let mut base = small_material(1.6e10, 8.0e9, 6.0e4, 6.0e4, 0.5).material;
+    let mut base = reference_material(0.5).material;
     base.lab.ucs_width = 0.015;
     base.lab.brazilian_diameter = 0.02;
     let plan = SweepPlan {

@@ -796,7 +796,23 @@ impl FacetGrid {
     /// `None` when no facet is listed there. The cells are visited in rings around p's cell,
     /// and the search stops as soon as no unvisited cell can hold a closer point.
     pub fn closest(&self, surface: &ToolSurface, p: DVec3, reach: f64) -> Option<SurfacePoint> {
-        self.closest_where(surface, p, reach, |_| true)
+        self.search(surface, p, reach, |_| true, None)
+    }
+
+    /// [`FacetGrid::closest`] starting from facet `hint` (a particle's facet of the step before):
+    /// its point bounds the search from the start, so that most facets are passed over on their
+    /// box. Whatever the hint, a point within `reach` is the same as without one.
+    pub fn closest_from(
+        &self,
+        surface: &ToolSurface,
+        p: DVec3,
+        reach: f64,
+        hint: Option<usize>,
+    ) -> Option<SurfacePoint> {
+        let start = hint
+            .filter(|&k| k < surface.facets.len())
+            .map(|k| closest_on_facet(surface, k, p));
+        self.search(surface, p, reach, |_| true, start)
     }
 
     /// The facets listed in the cells within `reach` of `p` (each once, ascending).
@@ -825,6 +841,18 @@ impl FacetGrid {
         reach: f64,
         accept: impl Fn(usize) -> bool,
     ) -> Option<SurfacePoint> {
+        self.search(surface, p, reach, accept, None)
+    }
+
+    /// The ring search behind [`FacetGrid::closest`], from the best point `start` if any.
+    fn search(
+        &self,
+        surface: &ToolSurface,
+        p: DVec3,
+        reach: f64,
+        accept: impl Fn(usize) -> bool,
+        start: Option<SurfacePoint>,
+    ) -> Option<SurfacePoint> {
         // Far outside the grid's box nothing is near.
         for k in 0..3 {
             let below = p[k] + reach < self.origin[k];
@@ -848,7 +876,7 @@ impl FacetGrid {
             .map(|k| (centre[k] - lo[k]).max(hi[k] - centre[k]))
             .max()
             .unwrap_or(0);
-        let mut best: Option<SurfacePoint> = None;
+        let mut best = start;
         for ring in 0..=rings {
             self.for_each_cell_in_ring(centre, ring, lo, hi, |c| {
                 for &k in &self.facets[self.start[c] as usize..self.start[c + 1] as usize] {

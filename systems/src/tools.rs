@@ -271,7 +271,7 @@ impl ToolContacts {
                 let x = particles.position[i];
                 x.cmpge(lo).all()
                     && x.cmple(hi).all()
-                    && tool_contact_geometry(tool, facets, x, particles.radius[i] + margin)
+                    && tool_contact_geometry(tool, facets, x, particles.radius[i] + margin, None)
                         .is_some()
             })
             .collect();
@@ -373,19 +373,22 @@ pub fn signed_distance(tool: &Tool, facets: &ToolFacets, x: DVec3) -> f64 {
     }
 }
 
-/// Where a particle of radius `r` at `x` touches `tool`, if it does. Only facets within 2r of the centre are considered: a particle whose centre is deeper than
-/// 2r inside a tool (an overlap of over twice its radius, a tool far too soft for its speed) is
-/// not seen.
+/// Where a particle of radius `r` at `x` touches `tool`, if it does. Only facets within 2r of
+/// the centre are considered: a particle whose centre is deeper than 2r inside a tool (an
+/// overlap of over twice its radius, a tool far too soft for its speed) is not seen. `hint`, the
+/// facet the particle touched in the step before, speeds the search without changing it.
 pub fn tool_contact_geometry(
     tool: &Tool,
     facets: &ToolFacets,
     x: DVec3,
     r: f64,
+    hint: Option<u32>,
 ) -> Option<ToolTouch> {
     let q = tool.rotation.inverse() * (x - tool.position);
+    let hint = hint.map(|k| k as usize);
     let hit = facets
         .grid
-        .closest(&facets.surface, q, 2.0 * r)
+        .closest_from(&facets.surface, q, 2.0 * r, hint)
         .filter(|h| h.distance <= 2.0 * r)?;
     let facet_normal = facets
         .pseudo_normals
@@ -450,7 +453,9 @@ pub fn tool_forces(
                         .map(|k| &previous[k]);
                     let i = i as usize;
                     let r = p.radius[i];
-                    let Some(touch) = tool_contact_geometry(tool, facets, p.position[i], r) else {
+                    let hint = before.map(|b| b.touch.facet);
+                    let Some(touch) = tool_contact_geometry(tool, facets, p.position[i], r, hint)
+                    else {
                         *shear = DVec3::ZERO;
                         let event = before.map_or(0.0, |b| parting_energy(tool, facets, p, i, b));
                         return (None, event);
