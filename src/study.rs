@@ -433,12 +433,16 @@ pub struct Row {
 
 /// The results tabulated and plotted: column name, plot axis label, and how it is read from a
 /// run's `summary.json` (sums and maxima over the scene's tools).
-pub const METRICS: [(&str, &str); 9] = [
+pub const METRICS: [(&str, &str); 10] = [
     (
         "mean_cutting_force_n",
         "mean cutting force over the run (N)",
     ),
     ("steady_cutting_force_n", "steady mean cutting force (N)"),
+    (
+        "steady_cutting_force_error_n",
+        "standard error of the steady mean cutting force (N)",
+    ),
     ("steady_normal_force_n", "steady mean normal force (N)"),
     (
         "p95_cutting_force_n",
@@ -479,6 +483,12 @@ fn metrics_of(summary: &Value) -> Vec<Option<f64>> {
     vec![
         sum(cutting("/run_mean_n")),
         sum(cutting("/steady/mean_n")),
+        // The tools' errors are independent: they add in quadrature.
+        sum(cutting("/steady/mean_standard_error_n")
+            .iter()
+            .map(|e| e * e)
+            .collect())
+        .map(f64::sqrt),
         sum(of("normal", "/steady/mean_n")),
         max(cutting("/steady/p95_n")),
         max(cutting("/steady/lowpass_peak_n")),

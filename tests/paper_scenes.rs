@@ -229,6 +229,16 @@ fn report_renders_in_a_browser_with_its_figures() {
         html.contains("550–800 °C"),
         "the reference temperature range is shown"
     );
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(run.dir.path().join("summary.json")).unwrap(),
+    )
+    .unwrap();
+    let error = &summary["tools"][0]["components"][0]["steady"]["mean_standard_error_n"];
+    assert_eq!(
+        html.contains(" ± "),
+        error.is_number(),
+        "a steady mean is shown with its standard error where it has one: {error}"
+    );
     for external in ["src=\"http", "href=\"http", "url(", "<script"] {
         assert!(!html.contains(external), "self-contained: no {external}");
     }

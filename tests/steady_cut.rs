@@ -96,6 +96,11 @@ fn the_steady_cut_starts_after_the_entry_transient_and_ends_where_the_tool_leave
     let std = SCATTER_N / 3f64.sqrt();
     assert!((steady.std_n - std).abs() < 0.03 * std, "{}", steady.std_n);
     assert!(steady.peak_n < LEVEL_N + SCATTER_N);
+    // Independent samples: the mean's standard error is σ/√n.
+    let n = e.steady_travel_m.unwrap() / (SPEED * DT);
+    let error = steady.mean_standard_error_n.unwrap();
+    assert!((error / (std / n.sqrt()) - 1.0).abs() < 0.05, "{error}");
+    assert!(e.contact_fraction.unwrap() == 1.0 && e.longest_gap_m < 1.01 * SPEED * DT);
     // The low-pass removes most of the sample-to-sample scatter but not the level.
     assert!(steady.lowpass_peak_n > LEVEL_N && steady.lowpass_peak_n < p95);
     // The first impact is the transient's, not the steady cut's.
@@ -120,4 +125,26 @@ fn a_tool_that_never_touches_the_rock_has_no_engagement() {
     assert!(summary.engagement.is_none());
     assert!(summary.components.iter().all(|c| c.steady.is_none()));
     assert_eq!(summary.components[0].run_peak_n, 0.0);
+}
+
+/// A chip that leaves the tool in air for 10 mm: the gap is measured, the contact fraction falls
+/// by its share, and the mean's error grows past σ/√n (the force now has a 10 mm feature).
+#[test]
+fn a_stretch_in_air_is_measured_and_widens_the_mean_s_error() {
+    let mut series = history(0.080);
+    let (gap_from, gap_to) = (0.030, 0.040);
+    for r in &mut series.frame_rows {
+        if (gap_from..gap_to).contains(&r[4]) {
+            (r[1], r[2], r[5]) = (0.0, 0.0, 0.0);
+        }
+    }
+    let summary = ToolForceSummary::of(&series, 1.0, &RULE);
+    let e = summary.engagement.unwrap();
+    assert!((e.longest_gap_m - (gap_to - gap_from)).abs() < 2.0 * SPEED * DT);
+    let steady = e.steady_travel_m.unwrap();
+    let expected = 1.0 - (gap_to - gap_from) / steady;
+    assert!((e.contact_fraction.unwrap() - expected).abs() < 0.01);
+    let stats = summary.components[0].steady.as_ref().unwrap();
+    let independent = stats.std_n / (steady / (SPEED * DT)).sqrt();
+    assert!(stats.mean_standard_error_n.unwrap() > 5.0 * independent);
 }

@@ -1,6 +1,7 @@
 //! `rockcut run` and `rockcut resume`: steps a scene with progress, streams it to Rerun, writes
 //! the outputs as it goes and checkpoints it so that a killed run can be continued.
 
+pub mod blocking;
 pub mod checkpoint_file;
 pub mod element_output;
 pub mod heat_output;

@@ -341,6 +341,11 @@ pub struct Engagement {
     pub lowpass_cutoff_hz: Option<f64>,
     /// Mean number of particles touching the tool over the steady cut.
     pub mean_contacts: Option<f64>,
+    /// The share of the steady cut's samples in which the tool touches rock.
+    pub contact_fraction: Option<f64>,
+    /// The longest travel without contact between the first contact and the last (m): the
+    /// stretches a chip's fracture leaves the tool in air.
+    pub longest_gap_m: f64,
 }
 
 /// What the summary says of one tool.
@@ -411,6 +416,10 @@ impl ToolForceSummary {
                 mean_contacts: steady
                     .as_ref()
                     .map(|s| rows[s.clone()].iter().map(|r| r[5]).sum::<f64>() / s.len() as f64),
+                contact_fraction: steady.as_ref().map(|s| {
+                    rows[s.clone()].iter().filter(|r| r[5] > 0.0).count() as f64 / s.len() as f64
+                }),
+                longest_gap_m: longest_gap(&rows[p.transient.start..]),
             }
         });
         Self {
@@ -426,6 +435,18 @@ impl ToolForceSummary {
     pub fn steady_mean(&self, c: usize) -> Option<f64> {
         self.components[c].steady.as_ref().map(|s| s.mean_n)
     }
+}
+
+/// The longest travel between two samples touching rock, over `rows` (t, force, travel,
+/// contacts rows) that start at a contact (m).
+fn longest_gap(rows: &[[f64; 6]]) -> f64 {
+    let mut touching = rows.iter().filter(|r| r[5] > 0.0).map(|r| r[4]);
+    let Some(first) = touching.next() else {
+        return 0.0;
+    };
+    touching
+        .scan(first, |last, x| Some(x - std::mem::replace(last, x)))
+        .fold(0.0, f64::max)
 }
 
 /// Rock detached during the run: clusters of particles no longer bonded to the rock they started

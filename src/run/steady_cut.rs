@@ -11,6 +11,8 @@
 use biquad::{Biquad, Coefficients, DirectForm2Transposed, ToHertz, Type, Q_BUTTERWORTH_F64};
 use serde::Serialize;
 
+use crate::run::blocking::standard_error_of_mean;
+
 /// One sample of a tool's history.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample {
@@ -102,6 +104,10 @@ fn smoothed_contacts(samples: &[Sample], window_m: f64) -> Vec<f64> {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ForceStats {
     pub mean_n: f64,
+    /// How well the mean is known: its standard error, the force's correlation over chip cycles
+    /// allowed for ([`crate::run::blocking`]); null when the cut holds too few independent
+    /// blocks to say.
+    pub mean_standard_error_n: Option<f64>,
     pub std_n: f64,
     pub p5_n: f64,
     pub p50_n: f64,
@@ -121,6 +127,7 @@ impl ForceStats {
         let mut sorted = part.to_vec();
         Self {
             mean_n: mean,
+            mean_standard_error_n: standard_error_of_mean(part),
             std_n: var.sqrt(),
             p5_n: percentile(&mut sorted, 5.0),
             p50_n: percentile(&mut sorted, 50.0),

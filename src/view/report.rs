@@ -136,14 +136,18 @@ fn steady_caption(engagement: &Value) -> String {
              and settled; run it longer.</p>\n"
         );
     }
-    format!(
+    let caption = format!(
         "<p>{start}. Steady cut {}–{} ({} of travel at {}, {} particles touching the tool on \
-         average); low-passed at {} (speed / {}). Rule: docs/validation.md.</p>\n",
+         average, touching rock in {} % of the samples, longest stretch in air {}); low-passed \
+         at {} (speed / {}). Each steady mean is followed by its standard error, the force's \
+         correlation over chip cycles allowed for. Rule: docs/validation.md.</p>\n",
         num(get("steady_from_s") * 1e3, "ms"),
         num(get("steady_to_s") * 1e3, "ms"),
         num(get("steady_travel_m") * 1e3, "mm"),
         num(get("speed_m_per_s"), "m/s"),
         num(get("mean_contacts"), ""),
+        num(get("contact_fraction") * 100.0, ""),
+        num(get("longest_gap_m") * 1e3, "mm"),
         num(get("lowpass_cutoff_hz"), "Hz"),
         num(
             engagement["rule"]["lowpass_wavelength_m"]
@@ -152,7 +156,38 @@ fn steady_caption(engagement: &Value) -> String {
                 * 1e3,
             "mm"
         ),
+    );
+    caption + &intermittency_warning(engagement)
+}
+
+/// A warning where the tool spent most of the steady cut in air: its mean is then that of a few
+/// chip events.
+fn intermittency_warning(engagement: &Value) -> String {
+    let fraction = engagement["contact_fraction"].as_f64().unwrap_or(1.0);
+    let gap = engagement["longest_gap_m"].as_f64().unwrap_or(0.0);
+    let travel = engagement["steady_travel_m"]
+        .as_f64()
+        .unwrap_or(f64::INFINITY);
+    if fraction >= 0.5 && gap <= 0.25 * travel {
+        return String::new();
+    }
+    format!(
+        "<p><b>Intermittent cut</b>: the tool touched rock in {} % of the steady samples and \
+         crossed up to {} in air. Its steady means are those of a few chip events; read them \
+         with their standard errors, and cut longer or over more packings to narrow them \
+         (docs/validation.md).</p>\n",
+        num(fraction * 100.0, ""),
+        num(gap * 1e3, "mm")
     )
+}
+
+/// A steady mean with its standard error, when it is known.
+fn mean_with_error(mean: f64, error: f64, unit: &str) -> String {
+    if error.is_finite() {
+        format!("{} ± {}", num(mean, ""), num(error, unit))
+    } else {
+        num(mean, unit)
+    }
 }
 
 fn figure(svg: String, caption: &str) -> String {
@@ -463,7 +498,7 @@ impl Run {
             let _ = writeln!(
                 html,
                 "<tr><th>{component}</th><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>{times_width}<td>{reference}</td></tr>",
-                num(get("/steady/mean_n"), unit),
+                mean_with_error(get("/steady/mean_n"), get("/steady/mean_standard_error_n"), unit),
                 num(get("/steady/std_n"), unit),
                 num(get("/steady/p95_n"), unit),
                 num(get("/steady/lowpass_peak_n"), unit),
