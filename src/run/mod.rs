@@ -360,7 +360,14 @@ impl<'a> Run<'a> {
             }
         }
         progress.finish();
-        let seconds = started.elapsed().as_secs_f64();
+        self.finish(status, started.elapsed().as_secs_f64())
+    }
+
+    /// The end of a run, completed or interrupted after `seconds`: the histories, worn tools and
+    /// end state written, the checkpoint kept for a resume or removed, the summary, the stream
+    /// closed.
+    fn finish(mut self, status: RunStatus, seconds: f64) -> Result<RunSummary, AppError> {
+        let out = self.opts.out.clone();
         self.write_series()?;
         write_files(&out, &worn_tool_files(&self.sim, "", true))?;
         self.write_end_state()?;

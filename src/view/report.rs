@@ -572,6 +572,13 @@ impl Run {
             ));
         }
         html.push_str(&table(&rows));
+        html.push_str(&self.temperature_plots(band));
+        html
+    }
+
+    /// Each tool's temperature history, beside the reference band `band` (°C) where there is one.
+    fn temperature_plots(&self, band: Option<(f64, f64)>) -> String {
+        let mut html = String::new();
         for tool in self.tools() {
             let name = tool["name"].as_str().unwrap_or("tool");
             let Some(c) = Columns::read(&self.dir.join(format!("temperature_{name}.csv"))) else {
