@@ -1,8 +1,7 @@
 //! Cuts of a held specimen: the supports keep their particles in place and record their
-//! reactions, the contacts' dashpots dissipate, and the energy ledger closes: within 1e-3 of
-//! the work in a compression test (issue 26's target); in the 2D and 3D cuts it does not reach
-//! that yet (measured 4.7e-3 and 5.2e-3, docs/dissipation.md), and is checked within 1e-2, the
-//! level it holds, so that a ledger broken further fails.
+//! reactions, the contacts' dashpots dissipate, and the energy ledger closes within 1e-3 of
+//! the work (issue 26's target) in 2D and 3D cuts and a compression test (measured 2.5e-6 to
+//! 2.5e-5, docs/dissipation.md).
 
 use std::path::Path;
 
@@ -87,7 +86,7 @@ fn check_cut(scene: &str, rock: &str, far_end: f64, what: &str) {
     check_held(&sim, what);
     let error = ledger_error(&sim);
     assert!(
-        error < 1e-2,
+        error < 1e-3,
         "{what} cut: the ledger is off by {error:e} of the work"
     );
 }
@@ -127,8 +126,34 @@ fn held_2d_cut_with_softening_bonds_keeps_its_books() {
     );
     let error = ledger.relative_error();
     assert!(
-        error < 1e-2,
+        error < 1e-3,
         "2D softening cut: the ledger is off by {error:e}"
+    );
+}
+
+/// Under the global viscous dashpot, which holds a separating contact's force at zero while
+/// it still overlaps, and with no contact dashpots, so that contacts part with their
+/// tangential springs loaded (the books once kept the last dashpot force of such a contact,
+/// 2.7e-2 off, and dropped the springs of the tool's parting contacts).
+#[test]
+fn held_2d_cut_under_viscous_damping_keeps_its_books() {
+    let viscous = [
+        "damping=Viscous(ratio: 0.1)".to_owned(),
+        "materials.sandstone.restitution=1.0".to_owned(),
+        "materials.sandstone.bond_damping_ratio=0.0".to_owned(),
+        "tools.pick.restitution=1.0".to_owned(),
+    ];
+    let sim = held_cut(
+        "tests/scenes/small_pick_2d.ron",
+        "sandstone",
+        0.019,
+        &viscous,
+    );
+    check_held(&sim, "2D viscous");
+    let error = ledger_error(&sim);
+    assert!(
+        error < 1e-3,
+        "2D viscous cut: the ledger is off by {error:e} of the work"
     );
 }
 

@@ -73,7 +73,7 @@ impl BondStep<'_> {
         match broke_releasing {
             None => {
                 out_record.event_energy =
-                    contact_event_energy::<D>(&kin, radii, law.kn, record.normal_force != 0.0, dt)
+                    contact_event_energy::<D>(&kin, radii, law.kn, record.touching(), dt)
             }
             // What the contact that replaces the bond stores of it is not released.
             Some(released) => {

@@ -42,18 +42,11 @@ pub fn frictional_contact<D: Dim>(
 ) -> ContactOutcome {
     let un = kin.distance - (r_i + r_j);
     if un >= 0.0 {
-        // Parting: the tangential spring lets go of what it held.
-        let released = if shear == DVec3::ZERO {
-            0.0
-        } else {
-            let trial = advance_shear::<D>(shear, kin.normal, kin.relative_velocity, dt);
-            slider_loss::<D>(law.kt, D::tangential(shear, kin.normal), trial, DVec3::ZERO)
-        };
         return ContactOutcome {
             force: PairForce::default(),
             shear: DVec3::ZERO,
             record: ContactRecord {
-                slip_energy: released,
+                slip_energy: parting_slip_energy::<D>(kin, law.kt, shear, dt),
                 ..ContactRecord::default()
             },
         };
@@ -149,6 +142,17 @@ fn damped_slider<D: Dim>(
 #[inline]
 fn slider_loss<D: Dim>(kt: f64, before: DVec3, trial: DVec3, after: DVec3) -> f64 {
     0.5 * kt * D::dot(before + after, trial - after)
+}
+
+/// What the tangential spring (stiffness `kt`, displacement `shear`) of a contact parting in
+/// this step lets go (J): [`slider_loss`] down to an empty spring, booked as friction.
+#[inline]
+pub fn parting_slip_energy<D: Dim>(kin: &PairKinematics, kt: f64, shear: DVec3, dt: f64) -> f64 {
+    if shear == DVec3::ZERO {
+        return 0.0;
+    }
+    let trial = advance_shear::<D>(shear, kin.normal, kin.relative_velocity, dt);
+    slider_loss::<D>(kt, D::tangential(shear, kin.normal), trial, DVec3::ZERO)
 }
 
 /// The energy the explicit step creates when a contact of normal stiffness `kn` starts or
@@ -279,12 +283,12 @@ pub fn contact_forces<D: Dim>(
                     clock.dt,
                 );
                 c.shear = out.shear;
-                // A pair that neither touches nor touched last step (no force then, none now)
-                // keeps its record as it is: most candidates do not touch, and reading their
-                // records every step would cost more than the contact law.
-                let touched = *f != PairForce::default();
                 *f = out.force;
-                if touched || out.record.normal_force != 0.0 || record.holds_step_energy() {
+                // A pair that neither touches nor touched last step keeps its record as it is:
+                // most candidates do not touch, and writing their records every step would
+                // cost more than the contact law.
+                let touched = record.touching();
+                if touched || out.record.touching() || record.holds_step_energy() {
                     let mut now = out.record;
                     now.event_energy = contact_event_energy::<D>(
                         &kin,

@@ -365,6 +365,7 @@ fn book_walls(
     for (wall, load, wc) in walls {
         t.wall_work -= load.force.dot(wall.velocity) * dt;
         t.contact_events += load.contact_events;
+        t.friction_rock_wall += load.parting_slip;
         for (i, r) in &wc.records {
             t.friction_rock_wall += r.slip_energy;
             let i = *i as usize;
@@ -393,6 +394,7 @@ fn book_tools(
     for (tool, load, tc, elements) in tools {
         work += load.work;
         t.contact_events += load.contact_events;
+        t.friction_rock_tool += load.parting_slip;
         for r in &tc.records {
             t.friction_rock_tool += r.record.slip_energy;
             let i = r.particle as usize;

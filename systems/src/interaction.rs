@@ -151,6 +151,14 @@ impl ContactRecord {
         }
     }
 
+    /// Whether the pair overlapped in the record's step: it has a normal force, or a dashpot
+    /// holds its spring off (the global viscous dashpot holds a separating contact's force at
+    /// zero).
+    #[inline]
+    pub fn touching(&self) -> bool {
+        self.normal_force != 0.0 || self.dashpot_force != DVec3::ZERO
+    }
+
     /// Whether the record holds a one-step energy (a parting's slip, a contact event) that the
     /// next step must clear even if the pair no longer touches.
     #[inline]

@@ -9,7 +9,7 @@ use bevy_ecs::prelude::*;
 use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 
-use crate::contacts::{contact_event_energy, frictional_contact};
+use crate::contacts::{contact_event_energy, frictional_contact, parting_slip_energy};
 use crate::dim::Spatial;
 use crate::interaction::{carry_shear, ContactRecord, PairForce, PairKinematics};
 use crate::neighbours::NeighbourList;
@@ -200,6 +200,10 @@ pub struct ToolLoad {
     /// Energy the explicit step created as the tool's contacts started and ended in the last
     /// step (J; see [`crate::contacts::contact_event_energy`]).
     pub contact_events: f64,
+    /// What the tangential springs of the contacts that parted in the last step let go (J;
+    /// friction, see [`crate::contacts::parting_slip_energy`]).
+    #[serde(default)]
+    pub parting_slip: f64,
 }
 
 /// The particles that may touch a tool before the next refresh and their tangential history.
@@ -425,6 +429,10 @@ pub fn tool_contact_geometry(
 /// record.
 type StepContact = (PairForce, DVec3, ToolContactRecord);
 
+/// One tool candidate's step: its contact, if it touches, and the energies of a contact that
+/// starts or parts (the event, and the tangential spring a parting one lets go).
+type ToolStep = (Option<StepContact>, f64, f64);
+
 /// Forces stage: frictional contact of every candidate particle with every surface tool.
 pub fn tool_forces(
     clock: Res<SimClock>,
@@ -442,7 +450,7 @@ pub fn tool_forces(
                 ..
             } = &mut *history;
             let previous = &*previous;
-            let stepped: Vec<(Option<StepContact>, f64)> = candidates
+            let stepped: Vec<ToolStep> = candidates
                 .par_iter()
                 .zip(shear.par_iter_mut())
                 .with_min_len(64)
@@ -456,9 +464,12 @@ pub fn tool_forces(
                     let hint = before.map(|b| b.touch.facet);
                     let Some(touch) = tool_contact_geometry(tool, facets, p.position[i], r, hint)
                     else {
+                        let parted = before.map_or((0.0, 0.0), |b| {
+                            let slip = parting_slip(tool, p, i, b, *shear, &clock);
+                            (parting_energy(tool, facets, p, i, b), slip)
+                        });
                         *shear = DVec3::ZERO;
-                        let event = before.map_or(0.0, |b| parting_energy(tool, facets, p, i, b));
-                        return (None, event);
+                        return (None, parted.0, parted.1);
                     };
                     let (normal, overlap, point) = (touch.normal, touch.overlap, touch.point);
                     // The tool plays particle j with zero radius beyond the contact point.
@@ -487,10 +498,11 @@ pub fn tool_forces(
                         touch,
                         record: out.record.following(&ContactRecord::default(), clock.dt),
                     };
-                    (Some((out.force, tool_velocity, record)), event)
+                    (Some((out.force, tool_velocity, record)), event, 0.0)
                 })
                 .collect();
             load.contact_events = stepped.iter().map(|s| s.1).sum();
+            load.parting_slip = stepped.iter().map(|s| s.2).sum();
             let contacts: Vec<_> = stepped.into_iter().filter_map(|s| s.0).collect();
             let records = &mut history.records;
             apply_contacts(tool, contacts, &mut particles, &mut load, records, clock.dt);
@@ -516,6 +528,28 @@ fn parting_energy(
     0.5 * tool.law.kn * before.touch.overlap * gap.max(0.0)
 }
 
+/// What the tangential spring `shear` of particle `i`, touching the tool at the last step as
+/// `before` says, lets go as it parts in this one (J; friction, see
+/// [`crate::contacts::parting_slip_energy`]), with the last step's contact normal and point.
+fn parting_slip(
+    tool: &Tool,
+    p: &Particles,
+    i: usize,
+    before: &ToolContactRecord,
+    shear: DVec3,
+    clock: &SimClock,
+) -> f64 {
+    let normal = before.touch.normal;
+    let arm = -normal * p.radius[i];
+    let kin = PairKinematics {
+        normal: -normal,
+        distance: p.radius[i],
+        relative_velocity: tool.velocity_at(before.touch.point, clock.time)
+            - (p.velocity[i] + p.angular_velocity[i].cross(arm)),
+    };
+    parting_slip_energy::<Spatial>(&kin, tool.law.kt, shear, clock.dt)
+}
+
 /// Adds the step's tool contacts (pair force, tool velocity at the contact, record; in
 /// ascending particle order) to the particles, sums them into the tool's load and keeps their
 /// records.
@@ -530,6 +564,7 @@ pub fn apply_contacts(
     let mut sum = ToolLoad {
         work: load.work,
         contact_events: load.contact_events,
+        parting_slip: load.parting_slip,
         ..ToolLoad::default()
     };
     records.clear();

@@ -5,7 +5,7 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::contacts::{contact_event_energy, frictional_contact};
+use crate::contacts::{contact_event_energy, frictional_contact, parting_slip_energy};
 use crate::dim::Spatial;
 use crate::interaction::{carry_shear, ContactRecord, PairForce, PairKinematics};
 use crate::neighbours::NeighbourList;
@@ -61,6 +61,10 @@ pub struct WallLoad {
     /// Energy the explicit step created as the wall's contacts started and ended in the last
     /// step (J; see [`crate::contacts::contact_event_energy`]).
     pub contact_events: f64,
+    /// What the tangential springs of the contacts that parted in the last step let go (J;
+    /// friction, see [`crate::contacts::parting_slip_energy`]).
+    #[serde(default)]
+    pub parting_slip: f64,
 }
 
 /// The wall entities in the order the scene lists them.
@@ -161,6 +165,10 @@ pub fn move_walls(clock: Res<SimClock>, mut walls: Query<&mut Wall>) {
 /// One wall contact of a step: the particle, the pair force and the record.
 type WallStepContact = (usize, PairForce, ContactRecord);
 
+/// One wall candidate's step: its contact, if it touches, and the energies of a contact that
+/// starts or parts (the event, and the tangential spring a parting one lets go).
+type WallStep = (Option<WallStepContact>, f64, f64);
+
 /// Forces stage: frictional contact of every candidate particle with every wall.
 pub fn wall_forces(
     clock: Res<SimClock>,
@@ -178,7 +186,7 @@ pub fn wall_forces(
                 ..
             } = &mut *history;
             let previous = &*previous;
-            let stepped: Vec<(Option<WallStepContact>, f64)> = candidates
+            let stepped: Vec<WallStep> = candidates
                 .par_iter()
                 .zip(shear.par_iter_mut())
                 .with_min_len(256)
@@ -204,8 +212,10 @@ pub fn wall_forces(
                         clock.dt,
                     );
                     if distance >= r {
+                        let slip =
+                            parting_slip_energy::<Spatial>(&kin, wall.law.kt, *shear, clock.dt);
                         *shear = DVec3::ZERO;
-                        return (None, event);
+                        return (None, event, slip);
                     }
                     let law = &wall.law;
                     let dashpot =
@@ -215,13 +225,15 @@ pub fn wall_forces(
                     );
                     *shear = out.shear;
                     let record = out.record.following(&ContactRecord::default(), clock.dt);
-                    (Some((i, out.force, record)), event)
+                    (Some((i, out.force, record)), event, 0.0)
                 })
                 .collect();
             let contact_events = stepped.iter().map(|s| s.1).sum();
+            let parting_slip = stepped.iter().map(|s| s.2).sum();
             let contacts = stepped.into_iter().filter_map(|s| s.0);
             let mut sum = WallLoad {
                 contact_events,
+                parting_slip,
                 ..WallLoad::default()
             };
             let p = &mut *particles;
