@@ -6,6 +6,7 @@ use glam::DVec3;
 use rockcut::run::output::{ToolForceSummary, ToolSeries, WallSeries};
 use rockcut::run::steady_cut::SteadyRule;
 use rockcut::scene::setup::ToolFrame;
+use rockcut_systems::tools::ToolLoad;
 
 const SPEED: f64 = 2.0;
 const DT: f64 = 1e-5;
@@ -16,6 +17,14 @@ const SCATTER_N: f64 = 2000.0;
 const SPIKE_N: f64 = 50_000.0;
 
 /// A deterministic uniform draw in [−1, 1) (a 64-bit LCG), so the scatter is known.
+/// A tool's end-of-run load that has done `work` (J).
+fn load(work: f64) -> ToolLoad {
+    ToolLoad {
+        work,
+        ..ToolLoad::default()
+    }
+}
+
 fn uniform(state: &mut u64) -> f64 {
     *state = state
         .wrapping_mul(6364136223846793005)
@@ -64,7 +73,7 @@ const RULE: SteadyRule = SteadyRule {
 
 #[test]
 fn the_steady_cut_starts_after_the_entry_transient_and_ends_where_the_tool_leaves() {
-    let summary = ToolForceSummary::of(&history(0.080), 1.0, &RULE);
+    let summary = ToolForceSummary::of(&history(0.080), &load(1.0), &RULE);
     let e = summary.engagement.expect("the tool touched the rock");
     assert!((e.first_contact_s * SPEED - ENTRY_M).abs() < 2.0 * DT * SPEED);
     // Engaged once the window's mean contact count reaches half its plateau (within half a
@@ -112,7 +121,7 @@ fn the_steady_cut_starts_after_the_entry_transient_and_ends_where_the_tool_leave
 
 #[test]
 fn a_run_ending_before_the_cut_settles_has_no_steady_cut() {
-    let summary = ToolForceSummary::of(&history(ENTRY_M + 0.5 * RULE.settle_m), 1.0, &RULE);
+    let summary = ToolForceSummary::of(&history(ENTRY_M + 0.5 * RULE.settle_m), &load(1.0), &RULE);
     let e = summary.engagement.expect("the tool touched the rock");
     assert!(e.steady_from_s.is_none() && e.steady_travel_m.is_none());
     assert!(summary.components.iter().all(|c| c.steady.is_none()));
@@ -121,7 +130,7 @@ fn a_run_ending_before_the_cut_settles_has_no_steady_cut() {
 
 #[test]
 fn a_tool_that_never_touches_the_rock_has_no_engagement() {
-    let summary = ToolForceSummary::of(&history(0.5 * ENTRY_M), 0.0, &RULE);
+    let summary = ToolForceSummary::of(&history(0.5 * ENTRY_M), &load(0.0), &RULE);
     assert!(summary.engagement.is_none());
     assert!(summary.components.iter().all(|c| c.steady.is_none()));
     assert_eq!(summary.components[0].run_peak_n, 0.0);
@@ -138,7 +147,7 @@ fn a_stretch_in_air_is_measured_and_widens_the_mean_s_error() {
             (r[1], r[2], r[5]) = (0.0, 0.0, 0.0);
         }
     }
-    let summary = ToolForceSummary::of(&series, 1.0, &RULE);
+    let summary = ToolForceSummary::of(&series, &load(1.0), &RULE);
     let e = summary.engagement.unwrap();
     assert!((e.longest_gap_m - (gap_to - gap_from)).abs() < 2.0 * SPEED * DT);
     let steady = e.steady_travel_m.unwrap();

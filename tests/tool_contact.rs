@@ -97,6 +97,30 @@ fn face_edge_and_vertex_contacts_push_along_their_normal_with_kn_times_overlap()
     assert_eq!(force_at(DVec3::new(0.0, H + R + 1e-6, 0.0)), DVec3::ZERO);
 }
 
+/// The tool keeps the deepest overlap it has met, in radii: a particle pressed in by δ and then
+/// let out leaves δ/R.
+#[test]
+fn the_tool_remembers_its_deepest_penetration_in_radii() {
+    let deep = 0.1 * R;
+    let mut sim = with_tool(
+        DVec3::new(0.0, H + R - deep, 0.0),
+        ToolMotion::translation(DVec3::ZERO),
+        0.5,
+    );
+    run_once(&mut sim, refresh_tool_candidates);
+    run_once(&mut sim, tool_forces);
+    sim.particles_mut().position[0].y = H + R - 0.5 * deep;
+    run_once(&mut sim, tool_forces);
+    let load = sim.tools()[0].2;
+    assert!(load.contacts == 1, "still touching");
+    assert!(
+        (load.max_penetration_r - deep / R).abs() <= 1e-12,
+        "{} against {}",
+        load.max_penetration_r,
+        deep / R
+    );
+}
+
 #[test]
 fn force_is_continuous_while_sliding_over_facet_boundaries() {
     // Over the top face's diagonal, then over the edge and down the side face.

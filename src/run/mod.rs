@@ -513,7 +513,7 @@ impl<'a> Run<'a> {
             .tools
             .iter()
             .zip(sim.tools())
-            .map(|(t, (_, _, load))| ToolForceSummary::of(t, load.work, &self.steady_rule))
+            .map(|(t, (_, _, load))| ToolForceSummary::of(t, &load, &self.steady_rule))
             .collect();
         let cutting_work_j: f64 = tools.iter().map(|t| t.work_j).sum();
         let specific_energy_j_per_m3 = (fragments.detached_rock_volume_m3 > 0.0

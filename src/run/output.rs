@@ -358,11 +358,14 @@ pub struct ToolForceSummary {
     pub components: Vec<ComponentStats>,
     /// Work the tool did on the rock (J; 2D per m of thickness).
     pub work_j: f64,
+    /// The deepest overlap of any particle with the tool over the run, in its radii (elastic
+    /// contact: a few hundredths; see `ToolLoad::max_penetration_r`).
+    pub max_penetration_r: f64,
 }
 
 impl ToolForceSummary {
-    /// `work` is the tool's work at the end of the run (J).
-    pub fn of(t: &ToolSeries, work: f64, rule: &SteadyRule) -> Self {
+    /// `load` is the tool's load at the end of the run.
+    pub fn of(t: &ToolSeries, load: &ToolLoad, rule: &SteadyRule) -> Self {
         let rows = &t.frame_rows;
         let samples = t.samples();
         let phases = phases(&samples, rule);
@@ -427,7 +430,8 @@ impl ToolForceSummary {
             samples: rows.len(),
             engagement,
             components,
-            work_j: work,
+            work_j: load.work,
+            max_penetration_r: load.max_penetration_r,
         }
     }
 

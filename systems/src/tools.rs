@@ -204,6 +204,11 @@ pub struct ToolLoad {
     /// friction, see [`crate::contacts::parting_slip_energy`]).
     #[serde(default)]
     pub parting_slip: f64,
+    /// The deepest overlap of any particle with the tool since the start, in its radii: a
+    /// particle whose centre reaches the surface has overlapped 1. Elastic contact keeps it a
+    /// few hundredths; more means particles are caught in the surface.
+    #[serde(default)]
+    pub max_penetration_r: f64,
 }
 
 /// The particles that may touch a tool before the next refresh and their tangential history.
@@ -565,11 +570,15 @@ pub fn apply_contacts(
         work: load.work,
         contact_events: load.contact_events,
         parting_slip: load.parting_slip,
+        max_penetration_r: load.max_penetration_r,
         ..ToolLoad::default()
     };
     records.clear();
     for (f, tool_velocity, record) in contacts {
         let (i, point) = (record.particle as usize, record.touch.point);
+        sum.max_penetration_r = sum
+            .max_penetration_r
+            .max(record.touch.overlap / p.radius[i]);
         records.push(record);
         p.force[i] += f.on_i;
         p.torque[i] += f.torque(p.radius[i]);
