@@ -19,8 +19,8 @@ use rockcut_systems::particles::Particles;
 use rockcut_systems::tool_geometry::ToolSurface;
 use rockcut_systems::tools::{Tool, ToolFacets, ToolMotion, ToolOrder};
 use rockcut_systems::wear::{
-    recede, HardnessCurve, ReshapeRule, ToolWear, ToolWearMaterials, WearMaterial, WearParameters,
-    WearPlugin,
+    recede, self_intersections, HardnessCurve, ReshapeRule, ToolWear, ToolWearMaterials,
+    WearMaterial, WearParameters, WearPlugin,
 };
 use rockcut_systems::{AssemblySetup, Simulation, Stage};
 
@@ -331,8 +331,9 @@ fn a_hotter_tool_wears_faster_by_the_hardness_ratio() {
     );
 }
 
-/// Heavy wear at a pick's apex, taken off reshape after reshape as the Reshape stage does.
-fn wear_the_tip(surface: ToolSurface, per_reshape: f64, reshapes: usize) -> ToolSurface {
+/// Heavy wear at a pick's apex, taken off reshape after reshape as the Reshape stage does;
+/// returns the worn surface and the reshapes undone.
+fn wear_the_tip(surface: ToolSurface, per_reshape: f64, reshapes: usize) -> (ToolSurface, usize) {
     let initial = surface.enclosed();
     let mut pending = vec![0.0; surface.vertices.len()];
     let mut depth = vec![0.0; surface.vertices.len()];
@@ -343,7 +344,7 @@ fn wear_the_tip(surface: ToolSurface, per_reshape: f64, reshapes: usize) -> Tool
     };
     let mut facets = ToolFacets::new(surface, 2e-3);
     let mut undone = 0;
-    for _ in 0..reshapes {
+    for r in 0..reshapes {
         let s = &facets.surface;
         let near: Vec<usize> = (0..s.vertices.len())
             .filter(|&v| s.vertices[v].length() < 1.5e-3)
@@ -386,12 +387,17 @@ fn wear_the_tip(surface: ToolSurface, per_reshape: f64, reshapes: usize) -> Tool
             Dimension::D2 => ToolSurface::polyline(surface.vertices.clone()),
         };
         closed.expect("the worn surface is closed, outward and without degenerate facets");
+        // Every 25th reshape: the search over all facets costs more than the reshape.
+        if (r + 1) % 25 == 0 {
+            let crossing = self_intersections(&facets);
+            assert!(crossing.is_empty(), "the surface cuts itself: {crossing:?}");
+        }
     }
     eprintln!(
         "{:?}: {undone} of {reshapes} reshapes undone",
         facets.surface.dimension
     );
-    facets.surface
+    (facets.surface, undone)
 }
 
 #[test]
@@ -406,13 +412,19 @@ fn heavy_wear_keeps_the_mesh_closed_and_blunts_the_tip() {
         tilt_deg: 0.0,
         segments: 24,
     };
-    for (surface, per_reshape) in [
-        (pick.section().unwrap().refined(0.25e-3), 6e-9),
-        (pick.mesh().unwrap().refined(1e-3), 1e-11),
+    // 3D: 3e-11 m³ a reshape at the 1 mm mesh once had half its reshapes undone (a facet that
+    // stood still while a moving one cut through it was not stopped).
+    for (surface, per_reshape, undone_allowed) in [
+        (pick.section().unwrap().refined(0.25e-3), 6e-9, 50),
+        (pick.mesh().unwrap().refined(1e-3), 3e-11, 0),
     ] {
         let dim = surface.dimension;
         let sharp = surface.clone();
-        let worn = wear_the_tip(surface, per_reshape, 100);
+        let (worn, undone) = wear_the_tip(surface, per_reshape, 100);
+        assert!(
+            undone <= undone_allowed,
+            "{dim:?}, {per_reshape:e} m³ a reshape: {undone} reshapes undone"
+        );
         // The apex has receded into the tool: the point nearest the old apex is now inside by
         // a sizeable fraction of the tip radius.
         let nearest = worn

@@ -28,7 +28,7 @@ use crate::tools::{Tool, ToolContacts, ToolFacets, ToolOrder};
 use crate::{Simulation, Stage};
 
 pub use elements::ElementWear;
-pub use reshape::{recede, Recession, ReshapeRule};
+pub use reshape::{recede, self_intersections, Recession, ReshapeRule};
 
 /// 1 HV (kgf/mm²) in Pa.
 pub const PA_PER_HV: f64 = 9.806_65e6;

@@ -478,31 +478,58 @@ fn invalid_facets(
             bad.extend([f, g]);
         }
     }
-    bad.extend(
-        facets
-            .iter()
-            .copied()
-            .filter(|&k| crosses_the_surface(surface, grid, k, moved)),
-    );
+    for &k in facets {
+        if let Some(g) = crossed_facet(surface, grid, k, moved) {
+            // Both: the facet that moved into the other may be either.
+            bad.extend([k, g]);
+        }
+    }
     bad
 }
 
-/// Whether an edge of facet `k` (2D: the segment) crosses a facet that shares no corner with
-/// it, the vertices at `moved`: the surface would cut through itself.
-fn crosses_the_surface(surface: &ToolSurface, grid: &FacetGrid, k: usize, moved: &[DVec3]) -> bool {
+/// The facets of `facets` that cut through another facet (sharing no corner with it), each
+/// paired with the first one found, the smaller index first: empty for a surface free of
+/// self-intersection.
+pub fn self_intersections(facets: &ToolFacets) -> Vec<(usize, usize)> {
+    let surface = &facets.surface;
+    let mut pairs: Vec<(usize, usize)> = (0..surface.facets.len())
+        .filter_map(|k| {
+            crossed_facet(surface, &facets.grid, k, &surface.vertices).map(|g| (k.min(g), k.max(g)))
+        })
+        .collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    pairs
+}
+
+/// A facet that shares no corner with facet `k` and that `k` cuts through, the vertices at
+/// `moved` (an edge of either passes through the other; 2D: the segments cross): the surface
+/// would cut through itself.
+fn crossed_facet(
+    surface: &ToolSurface,
+    grid: &FacetGrid,
+    k: usize,
+    moved: &[DVec3],
+) -> Option<usize> {
     let corners = surface.corner_count();
-    let own = &surface.facets[k][..corners];
     let at = |g: usize| surface.facets[g].map(|v| moved[v as usize]);
-    (0..if corners == 3 { 3 } else { 1 }).any(|e| {
-        let (p, q) = (
-            moved[own[e] as usize],
-            moved[own[(e + 1) % corners] as usize],
-        );
-        grid.facets_near(0.5 * (p + q), 0.5 * p.distance(q))
-            .into_iter()
-            .filter(|&g| !surface.facets[g][..corners].iter().any(|v| own.contains(v)))
-            .any(|g| segment_crosses(surface.dimension, at(g), p, q))
-    })
+    let edges = |g: usize| {
+        let f = surface.facets[g];
+        (0..if corners == 3 { 3 } else { 1 })
+            .map(move |e| (moved[f[e] as usize], moved[f[(e + 1) % corners] as usize]))
+    };
+    let own = &surface.facets[k][..corners];
+    let (lo, hi) = at(k).iter().fold((DVec3::MAX, DVec3::MIN), |(lo, hi), &p| {
+        (lo.min(p), hi.max(p))
+    });
+    grid.facets_near(0.5 * (lo + hi), 0.5 * lo.distance(hi))
+        .into_iter()
+        .filter(|&g| !surface.facets[g][..corners].iter().any(|v| own.contains(v)))
+        .find(|&g| {
+            edges(k).any(|(p, q)| segment_crosses(surface.dimension, at(g), p, q))
+                || (corners == 3
+                    && edges(g).any(|(p, q)| segment_crosses(surface.dimension, at(k), p, q)))
+        })
 }
 
 /// Facet `k`'s normal times its size (3D twice its area, 2D its length) with the vertices at
