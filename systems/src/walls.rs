@@ -169,6 +169,41 @@ type WallStepContact = (usize, PairForce, ContactRecord);
 /// starts or parts (the event, and the tangential spring a parting one lets go).
 type WallStep = (Option<WallStepContact>, f64, f64);
 
+/// Candidate `i`'s contact with `wall` in this step, its tangential history `shear` advanced;
+/// `was_touching` whether it touched at the last step.
+fn wall_step(
+    wall: &Wall,
+    p: &Particles,
+    i: usize,
+    shear: &mut DVec3,
+    was_touching: bool,
+    damping: &Damping,
+    dt: f64,
+) -> WallStep {
+    let (x, r) = (p.position[i], p.radius[i]);
+    let distance = (x - wall.point).dot(wall.normal);
+    // The wall plays particle j with zero radius, on the far side of −normal.
+    let toward_wall = -wall.normal;
+    let arm = toward_wall * r;
+    let kin = PairKinematics {
+        normal: toward_wall,
+        distance,
+        relative_velocity: wall.velocity - (p.velocity[i] + p.angular_velocity[i].cross(arm)),
+    };
+    let law = &wall.law;
+    let event = contact_event_energy::<Spatial>(&kin, r, law.kn, was_touching, dt);
+    if distance >= r {
+        let slip = parting_slip_energy::<Spatial>(&kin, law.kt, *shear, dt);
+        *shear = DVec3::ZERO;
+        return (None, event, slip);
+    }
+    let dashpot = Dashpot::of(damping, law.damping_ratio, law.kn, law.kt, || p.mass[i]);
+    let out = frictional_contact::<Spatial>(&kin, r, 0.0, law, dashpot, *shear, dt);
+    *shear = out.shear;
+    let record = out.record.following(&ContactRecord::default(), dt);
+    (Some((i, out.force, record)), event, 0.0)
+}
+
 /// Forces stage: frictional contact of every candidate particle with every wall.
 pub fn wall_forces(
     clock: Res<SimClock>,
@@ -192,40 +227,7 @@ pub fn wall_forces(
                 .with_min_len(256)
                 .map(|(&i, shear)| {
                     let was_touching = previous.binary_search_by_key(&i, |r| r.0).is_ok();
-                    let i = i as usize;
-                    let (x, r) = (p.position[i], p.radius[i]);
-                    let distance = (x - wall.point).dot(wall.normal);
-                    // The wall plays particle j with zero radius, on the far side of −normal.
-                    let toward_wall = -wall.normal;
-                    let arm = toward_wall * r;
-                    let kin = PairKinematics {
-                        normal: toward_wall,
-                        distance,
-                        relative_velocity: wall.velocity
-                            - (p.velocity[i] + p.angular_velocity[i].cross(arm)),
-                    };
-                    let event = contact_event_energy::<Spatial>(
-                        &kin,
-                        r,
-                        wall.law.kn,
-                        was_touching,
-                        clock.dt,
-                    );
-                    if distance >= r {
-                        let slip =
-                            parting_slip_energy::<Spatial>(&kin, wall.law.kt, *shear, clock.dt);
-                        *shear = DVec3::ZERO;
-                        return (None, event, slip);
-                    }
-                    let law = &wall.law;
-                    let dashpot =
-                        Dashpot::of(&damping, law.damping_ratio, law.kn, law.kt, || p.mass[i]);
-                    let out = frictional_contact::<Spatial>(
-                        &kin, r, 0.0, &wall.law, dashpot, *shear, clock.dt,
-                    );
-                    *shear = out.shear;
-                    let record = out.record.following(&ContactRecord::default(), clock.dt);
-                    (Some((i, out.force, record)), event, 0.0)
+                    wall_step(wall, p, i as usize, shear, was_touching, &damping, clock.dt)
                 })
                 .collect();
             let contact_events = stepped.iter().map(|s| s.1).sum();

@@ -133,6 +133,15 @@ pub fn recede(
     ))
 }
 
+/// The first moves of a reshape (per vertex; zero where a vertex has no pending volume) and
+/// how many the caps shortened.
+struct CappedMoves {
+    normal: Vec<DVec3>,
+    area: Vec<f64>,
+    depth: Vec<f64>,
+    limited_moves: u64,
+}
+
 /// A surface with its topology: what the local steps of a reshape need.
 struct Neighbourhood<'a> {
     surface: &'a ToolSurface,
@@ -246,6 +255,42 @@ impl Neighbourhood<'_> {
         }
     }
 
+    /// Each of `candidates`' outward unit normal, volume gradient length |∂V/∂x| (m²) and
+    /// depth d = ΔV/|∂V/∂x| of its pending volume, capped at `cap_fraction` of its shortest
+    /// edge and of the tool's thickness behind it: neither past a neighbour nor through a thin
+    /// part of the tool to its other side.
+    fn capped_moves(
+        &self,
+        candidates: &[usize],
+        pending: &[f64],
+        cap_fraction: f64,
+    ) -> CappedMoves {
+        let n = self.surface.vertices.len();
+        let mut moves = CappedMoves {
+            normal: vec![DVec3::ZERO; n],
+            area: vec![0.0; n],
+            depth: vec![0.0; n],
+            limited_moves: 0,
+        };
+        for &v in candidates {
+            let g = self.volume_gradient(v);
+            let normal = g.normalize_or_zero();
+            (moves.normal[v], moves.area[v]) = (normal, g.length());
+            if moves.area[v] == 0.0 {
+                continue;
+            }
+            let wanted = pending[v] / moves.area[v];
+            let cap = cap_fraction * self.shortest_edge(v).min(self.thickness(v, normal));
+            moves.depth[v] = if wanted > cap {
+                moves.limited_moves += 1;
+                cap
+            } else {
+                wanted
+            };
+        }
+        moves
+    }
+
     /// Moves the vertices with pending volume (see [`recede`]); returns what was done and the
     /// new vertex positions.
     fn recede_vertices(
@@ -255,28 +300,15 @@ impl Neighbourhood<'_> {
         rule: &ReshapeRule,
     ) -> Option<(Recession, Vec<DVec3>)> {
         let surface = self.surface;
-        let n = surface.vertices.len();
-        let candidates: Vec<usize> = (0..n).filter(|&v| pending[v] > 0.0).collect();
-        let mut normal = vec![DVec3::ZERO; n];
-        let mut area = vec![0.0; n];
-        let mut depth = vec![0.0; n];
-        let mut limited_moves = 0;
-        for &v in &candidates {
-            let g = self.volume_gradient(v);
-            (normal[v], area[v]) = (g.normalize_or_zero(), g.length());
-            if area[v] == 0.0 {
-                continue;
-            }
-            let wanted = pending[v] / area[v];
-            // Neither past a neighbour nor through a thin part of the tool to its other side.
-            let cap = rule.cap_fraction * self.shortest_edge(v).min(self.thickness(v, normal[v]));
-            depth[v] = if wanted > cap {
-                limited_moves += 1;
-                cap
-            } else {
-                wanted
-            };
-        }
+        let candidates: Vec<usize> = (0..surface.vertices.len())
+            .filter(|&v| pending[v] > 0.0)
+            .collect();
+        let CappedMoves {
+            normal,
+            area,
+            mut depth,
+            mut limited_moves,
+        } = self.capped_moves(&candidates, pending, rule.cap_fraction);
         limited_moves += self.keep_paths_clear(&candidates, &normal, &mut depth);
         let facets = self.facets_of(&candidates);
         let pairs = self.facet_pairs(&facets);
