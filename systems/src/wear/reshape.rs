@@ -133,6 +133,16 @@ pub fn recede(
     ))
 }
 
+/// The box the vertices `moved` sweep from `before` to `after`.
+fn swept_box(before: &[DVec3], after: &[DVec3], moved: &[usize]) -> (DVec3, DVec3) {
+    moved
+        .iter()
+        .flat_map(|&v| [before[v], after[v]])
+        .fold((DVec3::MAX, DVec3::MIN), |(lo, hi), p| {
+            (lo.min(p), hi.max(p))
+        })
+}
+
 /// The first moves of a reshape (per vertex; zero where a vertex has no pending volume) and
 /// how many the caps shortened.
 struct CappedMoves {
@@ -362,12 +372,7 @@ impl Neighbourhood<'_> {
                 }
             }
         };
-        let mut region = (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN));
-        for &v in &moved {
-            for p in [surface.vertices[v], x[v]] {
-                region = (region.0.min(p), region.1.max(p));
-            }
-        }
+        let region = swept_box(&surface.vertices, &x, &moved);
         for &(v, c) in &claimed {
             pending[v] = (pending[v] - c).max(0.0);
         }
