@@ -359,8 +359,9 @@ struct BenchArgs {
     /// (the paper's four at full scale: minutes of packing), `none`, or scene files.
     #[arg(long, value_delimiter = ',', default_value = "quick")]
     scenes: Vec<String>,
-    /// Steps timed per scene, once its tool touches the rock.
-    #[arg(long, default_value_t = 200)]
+    /// Steps timed per scene, once its tool touches the rock (enough to hold several
+    /// reshapes and neighbour-list rebuilds).
+    #[arg(long, default_value_t = 1000)]
     scene_steps: usize,
     /// Also measure the cost of a tool, of heat and of Rerun logging on the block.
     #[arg(long)]

@@ -65,7 +65,7 @@ fn a_restored_2d_cut_with_an_element_tool_steps_as_the_original() {
 }
 
 #[test]
-fn a_restored_3d_cut_with_heat_steps_as_the_original() {
+fn a_restored_3d_cut_with_heat_and_wear_steps_as_the_original() {
     restored_steps_alike(
         "scenes/pick_cut_3d.ron",
         &["tools.pick.position=(-0.0008, 0.024, 0.015)", FAST],

@@ -1,12 +1,17 @@
-//! Wear in a small 2D pick cut: the outputs are written, the volume the pick loses is the
-//! volume worn, and the worn pick needs a higher thrust than the sharp one on the same cut.
+//! Wear in small pick cuts. 2D: the outputs are written, the volume the pick loses is the
+//! volume worn, and the worn pick needs a higher thrust than the sharp one on the same cut. 3D:
+//! a pick worn hard through a whole cut keeps a sound mesh and the rock out of it.
 
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 use rockcut::run::RerunMode;
 use rockcut::run::{run_scene, RunOptions, RunSummary};
+use rockcut::scene::setup::ready;
 use rockcut::scene::SceneFile;
+use rockcut_systems::tool_geometry::ToolSurface;
+use rockcut_systems::tools::ToolFacets;
+use rockcut_systems::wear::{self_intersections, ToolWear};
 
 fn run(file: &SceneFile, out: &Path) -> RunSummary {
     let options = RunOptions {
@@ -156,4 +161,71 @@ fn wear_section_errors_name_the_place_and_the_fix() {
     );
     let e = error("wear: (acceleration: 1.0e4)", "wear: (acceleration: -1.0)");
     assert!(e.contains("greater than 0"), "{e}");
+}
+
+/// The wear of `sim`'s only tool: its state and its surface.
+fn tool_wear(sim: &rockcut_systems::Simulation) -> (&ToolWear, &ToolFacets) {
+    let e = sim.world.resource::<rockcut_systems::tools::ToolOrder>().0[0];
+    let entity = sim.world.entity(e);
+    (
+        entity.get::<ToolWear>().unwrap(),
+        entity.get::<ToolFacets>().unwrap(),
+    )
+}
+
+#[test]
+fn a_3d_pick_worn_through_a_whole_cut_keeps_a_sound_mesh() {
+    // small_pick_3d with a copper pick worn a thousand times faster than real: its 1 mm tip
+    // recedes by about a fifth of its radius in the 1 ms cut (0.22 mm measured).
+    let text = include_str!("scenes/small_pick_3d.ron");
+    let end = text.rfind(')').unwrap();
+    let wear = "    wear: (acceleration: 1.0e3, resolution_m: 0.5e-3,\n        tools: { \"pick\": (material: \"../../scenes/materials/tools/copper.ron\") }),\n";
+    let text = format!("{}{wear})\n", &text[..end]);
+    let file = SceneFile::parse(Path::new("tests/scenes/small_pick_3d.ron"), text).unwrap();
+    let mut ready = ready(&file).unwrap();
+    let sim = &mut ready.sim;
+    let mut checked = 0;
+    for step in 1..=ready.steps {
+        sim.step();
+        if step % 2000 != 0 && step != ready.steps {
+            continue;
+        }
+        let (wear, facets) = tool_wear(sim);
+        let s = &facets.surface;
+        ToolSurface::mesh(s.vertices.clone(), s.facets.clone()).unwrap_or_else(|e| {
+            panic!("step {step}: the worn mesh is not closed and outward: {e}")
+        });
+        let crossing = self_intersections(facets);
+        assert!(
+            crossing.is_empty(),
+            "step {step}: the surface cuts itself: {crossing:?}"
+        );
+        let lost = wear.initial_volume - s.enclosed();
+        let settled = wear.worn_volume - wear.pending_volume();
+        assert!(
+            (lost - settled).abs() <= 1e-6 * wear.worn_volume,
+            "step {step}: volume lost {lost:e} against worn − pending {settled:e}"
+        );
+        checked += 1;
+    }
+    let (wear, _) = tool_wear(sim);
+    let load = sim.tools()[0].2;
+    eprintln!(
+        "{checked} checks; worn {:e} m³, pending {:.0} %, {:.2} mm deep, {:?}, max penetration {:.3} r",
+        wear.worn_volume,
+        100.0 * wear.pending_volume() / wear.worn_volume,
+        wear.max_depth() * 1e3,
+        wear.counts,
+        load.max_penetration_r
+    );
+    assert!(
+        wear.max_depth() > 0.15e-3,
+        "the tip wore: {:e} m",
+        wear.max_depth()
+    );
+    assert_eq!(wear.counts.undone, 0, "{:?}", wear.counts);
+    assert!(
+        load.max_penetration_r < 0.3,
+        "particles caught in the worn surface"
+    );
 }

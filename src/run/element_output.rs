@@ -68,6 +68,7 @@ pub fn element_tool_summary(sim: &Simulation, e: Entity) -> Option<ToolWearSumma
         thermal_nodes_removed: if thermal { wear.elements_removed } else { 0 },
         reshapes: 0,
         limited_moves: 0,
+        capped_moves: 0,
         undone_reshapes: 0,
         merged_segments: 0,
         volume_error: if wear.worn_volume > 0.0 {
@@ -76,6 +77,9 @@ pub fn element_tool_summary(sim: &Simulation, e: Entity) -> Option<ToolWearSumma
             0.0
         },
         tool_elements_removed: wear.elements_removed,
+        shortest_worn_edge_m: None,
+        mesh_closed: None,
+        self_intersections: None,
     })
 }
 

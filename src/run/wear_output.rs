@@ -10,7 +10,7 @@ use rockcut_systems::params::{Dimension, SimClock};
 use rockcut_systems::tool_elements::ToolElements;
 use rockcut_systems::tool_geometry::ToolSurface;
 use rockcut_systems::tools::{Tool, ToolFacets, ToolOrder};
-use rockcut_systems::wear::{ElementWear, ToolWear, WearParameters};
+use rockcut_systems::wear::{self_intersections, ElementWear, ToolWear, WearParameters};
 use rockcut_systems::Simulation;
 
 use crate::run::element_output::{element_tool_summary, worn_elements_csv};
@@ -327,6 +327,9 @@ pub struct ToolWearSummary {
     pub reshapes: u64,
     /// Vertex moves shortened by the cap or to keep a facet from flipping.
     pub limited_moves: u64,
+    /// Of those, the moves the cap shortened (the rest: to keep a path clear or a facet from
+    /// flipping).
+    pub capped_moves: u64,
     /// Reshapes undone because the exact-volume scale would have flipped a facet.
     pub undone_reshapes: u64,
     /// 2D: segments merged as a blunting tip shrank them.
@@ -336,6 +339,15 @@ pub struct ToolWearSummary {
     pub volume_error: f64,
     /// A tool of elements: the elements worn away (0 for a surface tool).
     pub tool_elements_removed: usize,
+    /// The shortest edge at a worn vertex (m; null for an unworn surface or elements): the
+    /// reshape's cap on a move is a fraction of it.
+    pub shortest_worn_edge_m: Option<f64>,
+    /// Whether the worn surface is still closed, outward and free of degenerate facets (null
+    /// for a tool of elements).
+    pub mesh_closed: Option<bool>,
+    /// Pairs of facets of the worn surface that cut through each other (0 when sound; null for
+    /// a tool of elements).
+    pub self_intersections: Option<usize>,
 }
 
 /// `summary.json` `wear` (volumes m³, 2D m² per m).
@@ -347,6 +359,16 @@ pub struct WearSummary {
     /// Elements worn away, all tools of elements together.
     pub tool_elements_removed: usize,
     pub tools: Vec<ToolWearSummary>,
+}
+
+/// Whether `surface` passes the checks a tool surface is built with (closed, outward, no
+/// degenerate facet).
+fn mesh_closed(surface: &ToolSurface) -> bool {
+    let vertices = surface.vertices.clone();
+    match surface.dimension {
+        Dimension::D3 => ToolSurface::mesh(vertices, surface.facets.clone()).is_ok(),
+        Dimension::D2 => ToolSurface::polyline(vertices).is_ok(),
+    }
 }
 
 impl WearSummary {
@@ -363,6 +385,7 @@ impl WearSummary {
                     return Some(summary);
                 }
                 let (tool, wear) = (sim.world.get::<Tool>(e)?, sim.world.get::<ToolWear>(e)?);
+                let facets = sim.world.get::<ToolFacets>(e)?;
                 let lost = wear.removed_volume;
                 let settled = wear.worn_volume - wear.pending_volume();
                 Some(ToolWearSummary {
@@ -374,6 +397,7 @@ impl WearSummary {
                     thermal_nodes_removed: wear.nodes_removed,
                     reshapes: wear.counts.reshapes,
                     limited_moves: wear.counts.limited_moves,
+                    capped_moves: wear.counts.capped_moves,
                     undone_reshapes: wear.counts.undone,
                     merged_segments: wear.counts.merged_segments,
                     volume_error: if wear.worn_volume > 0.0 {
@@ -382,6 +406,9 @@ impl WearSummary {
                         0.0
                     },
                     tool_elements_removed: 0,
+                    shortest_worn_edge_m: wear.shortest_worn_edge(),
+                    mesh_closed: Some(mesh_closed(&facets.surface)),
+                    self_intersections: Some(self_intersections(facets).len()),
                 })
             })
             .collect();

@@ -84,7 +84,7 @@ pub const SWEEPS: [Sweep; 4] = [
         x_label: "cutting speed (m/s)",
         value: |v| format!("({v:?}, 0.0, 0.0)"),
         seeds: &[4],
-        fixed: &[],
+        fixed: SHARP_3D,
         kind: Kind::Speed,
     },
     Sweep {
@@ -96,13 +96,15 @@ pub const SWEEPS: [Sweep; 4] = [
         x_label: "depth of cut (mm)",
         value: |d| format!("(-0.002, {:?}, 0.015)", round(0.030 - d * 1e-3)),
         seeds: &[4],
-        fixed: &[],
+        fixed: SHARP_3D,
         kind: Kind::Depth3d,
     },
 ];
 
-/// `pick_cut_2d` wears its pick; `pick_cut_3d` has no wear section.
+/// The pick cuts wear their picks; the sweeps measure the sharp pick (in 2D without heat, as
+/// the sweeps were first measured).
 const SHARP_2D: &[(&str, &str)] = &[("wear", "None"), ("heat", "None")];
+const SHARP_3D: &[(&str, &str)] = &[("wear", "None")];
 
 /// `x` to 0.1 µm, so that the scene value reads as typed (0.032, not 0.031999999999999994).
 fn round(x: f64) -> f64 {

@@ -41,25 +41,29 @@ pub enum Stage {
 
 /// An empty step schedule with the stages in order; physics plugins
 /// ([`crate::plugin::Physics`]) fill it.
+impl Stage {
+    /// Every stage, in execution order.
+    pub const ALL: [Stage; 9] = [
+        Stage::Kinematics,
+        Stage::Neighbours,
+        Stage::PairForces,
+        Stage::Forces,
+        Stage::Integration,
+        Stage::Heat,
+        Stage::Wear,
+        Stage::Reshape,
+        Stage::Output,
+    ];
+}
+
 pub fn stage_schedule() -> Schedule {
     let mut schedule = Schedule::default();
     // Hot systems parallelise internally with rayon; running them one at a time keeps bevy's
     // executor from competing with rayon for the cores.
     schedule.set_executor(SingleThreadedExecutor::new());
-    schedule.configure_sets(
-        (
-            Stage::Kinematics,
-            Stage::Neighbours,
-            Stage::PairForces,
-            Stage::Forces,
-            Stage::Integration,
-            Stage::Heat,
-            Stage::Wear,
-            Stage::Reshape,
-            Stage::Output,
-        )
-            .chain(),
-    );
+    for pair in Stage::ALL.windows(2) {
+        schedule.configure_sets(pair[0].before(pair[1]));
+    }
     schedule
 }
 

@@ -15,6 +15,7 @@
 //! thermal nodes follow. Contact and heat see the new shape from the next step.
 
 pub mod elements;
+pub mod remesh;
 pub mod reshape;
 
 use bevy_ecs::prelude::*;
@@ -32,6 +33,9 @@ pub use reshape::{recede, self_intersections, Recession, ReshapeRule};
 
 /// 1 HV (kgf/mm²) in Pa.
 pub const PA_PER_HV: f64 = 9.806_65e6;
+
+/// The shortest edge the refined surface keeps, as a fraction of the resolution.
+const MIN_EDGE: f64 = 0.3;
 
 /// The temperature wear is evaluated at without the thermal model (°C).
 pub const ROOM_C: f64 = 20.0;
@@ -155,6 +159,9 @@ pub struct ToolWear {
 pub struct ReshapeCounts {
     pub reshapes: u64,
     pub limited_moves: u64,
+    /// Of the limited moves, those the cap shortened.
+    #[serde(default)]
+    pub capped_moves: u64,
     pub undone: u64,
     pub merged_segments: u64,
 }
@@ -182,6 +189,15 @@ impl ToolWear {
     /// The deepest point of wear (m).
     pub fn max_depth(&self) -> f64 {
         self.depth.iter().cloned().fold(0.0, f64::max)
+    }
+
+    /// The shortest edge at any vertex that has receded (m): the cap on a reshape's move is a
+    /// fraction of it. `None` before the first recession.
+    pub fn shortest_worn_edge(&self) -> Option<f64> {
+        (0..self.depth.len())
+            .filter(|&v| self.depth[v] > 0.0)
+            .map(|v| self.shortest_edge[v])
+            .reduce(f64::min)
     }
 
     /// Volume worn but not yet taken off the surface.
@@ -232,8 +248,8 @@ impl ToolWear {
 }
 
 /// The wear model: one [`ToolWearMaterials`] per tool in [`ToolOrder`]. Building it refines
-/// each surface tool's surface so that no edge is longer than `resolution` (m): wear is
-/// resolved on the vertices. A tool made of elements wears element by element instead
+/// each surface tool's surface so that no edge is longer than `resolution` (m), and collapses
+/// the edges shorter than [`MIN_EDGE`] of it ([`remesh`]): wear is resolved on the vertices. A tool made of elements wears element by element instead
 /// ([`elements`]).
 pub struct WearPlugin {
     pub parameters: WearParameters,
@@ -259,7 +275,9 @@ impl Physics for WearPlugin {
             let facets = entity.get::<ToolFacets>().expect("a tool has facets");
             // Cells about twice the refined facets' size keep a few facets in each.
             let cell = facets.grid.cell().min(2.0 * self.resolution);
-            let refined = ToolFacets::new(facets.surface.refined(self.resolution), cell);
+            let refined = facets.surface.refined(self.resolution);
+            let refined = remesh::without_short_edges(&refined, MIN_EDGE * self.resolution);
+            let refined = ToolFacets::new(refined, cell);
             let wear = ToolWear::new(materials, &refined);
             entity.insert((refined, wear));
         }
@@ -346,6 +364,7 @@ pub fn reshape_tools(
         };
         wear.counts.reshapes += 1;
         wear.counts.limited_moves += done.limited_moves;
+        wear.counts.capped_moves += done.capped_moves;
         wear.counts.merged_segments += done.merged_segments;
         wear.removed_volume = wear.initial_volume - surface.enclosed();
         if done.merged_segments > 0 {

@@ -58,6 +58,9 @@ const SLOPE_SWEEPS: usize = 50;
 pub struct Recession {
     /// Moves shortened by the cap or to keep a facet from flipping.
     pub limited_moves: u64,
+    /// Of those, the moves shortened by the cap (a fraction of the shortest edge or of the
+    /// thickness behind the vertex).
+    pub capped_moves: u64,
     /// 2D segments merged.
     pub merged_segments: u64,
     /// The body-frame box of the vertices that moved, before and after (min, max).
@@ -74,6 +77,9 @@ const MIN_SIZE_FRACTION: f64 = 0.05;
 /// an edge turning by more than 140°, an angle inside the tool under 40°) unless they already
 /// were.
 const KNIFE_COSINE: f64 = -0.766;
+/// A vertex with a facet turned further than this from its normal (cosine of 45°) lies on a
+/// crease and is not relaxed.
+const RELAX_CREASE_COSINE: f64 = 0.707;
 /// The largest common scale of the moves that makes the volume exact (it is near 1).
 const MAX_SCALE: f64 = 1.5;
 /// Halvings of the moves at a facet that would flip before its corners stop.
@@ -144,9 +150,11 @@ fn swept_box(before: &[DVec3], after: &[DVec3], moved: &[usize]) -> (DVec3, DVec
 }
 
 /// The first moves of a reshape (per vertex; zero where a vertex has no pending volume) and
-/// how many the caps shortened.
+/// how many the caps shortened. Vertex v moves by −`direction[v]`·`depth[v]`: `direction` is its
+/// outward unit normal less a tangential part (the relaxation), which leaves the volume it
+/// claims, `depth`·`area`, unchanged to first order.
 struct CappedMoves {
-    normal: Vec<DVec3>,
+    direction: Vec<DVec3>,
     area: Vec<f64>,
     depth: Vec<f64>,
     limited_moves: u64,
@@ -277,7 +285,7 @@ impl Neighbourhood<'_> {
     ) -> CappedMoves {
         let n = self.surface.vertices.len();
         let mut moves = CappedMoves {
-            normal: vec![DVec3::ZERO; n],
+            direction: vec![DVec3::ZERO; n],
             area: vec![0.0; n],
             depth: vec![0.0; n],
             limited_moves: 0,
@@ -285,7 +293,7 @@ impl Neighbourhood<'_> {
         for &v in candidates {
             let g = self.volume_gradient(v);
             let normal = g.normalize_or_zero();
-            (moves.normal[v], moves.area[v]) = (normal, g.length());
+            (moves.direction[v], moves.area[v]) = (normal, g.length());
             if moves.area[v] == 0.0 {
                 continue;
             }
@@ -298,7 +306,41 @@ impl Neighbourhood<'_> {
                 wanted
             };
         }
+        for &v in candidates {
+            let depth = moves.depth[v];
+            if depth > 0.0 {
+                // No faster sideways than inward: the volume's second-order change stays small
+                // beside the volume claimed.
+                let sideways = self
+                    .relaxation(v, moves.direction[v])
+                    .clamp_length_max(depth);
+                moves.direction[v] -= sideways / depth;
+            }
+        }
         moves
+    }
+
+    /// The tangential move that keeps a receding vertex `v` among its neighbours: half the way
+    /// to their mean in the plane normal to `normal` (a Laplacian smoothing in that plane).
+    /// Vertices that recede together along converging normals, as in a crater, would otherwise
+    /// close up until the caps, a fraction of the shortest edge, stopped them. Zero at a crease
+    /// (a facet at `v` turned by more than [`RELAX_CREASE_COSINE`] from `normal`), whose shape it
+    /// would blunt.
+    fn relaxation(&self, v: usize, normal: DVec3) -> DVec3 {
+        let crease = self
+            .topology
+            .facets_at(v)
+            .iter()
+            .any(|&k| self.surface.facet_normal(k as usize).dot(normal) < RELAX_CREASE_COSINE);
+        if crease {
+            return DVec3::ZERO;
+        }
+        let x = self.surface.vertices[v];
+        let (sum, count) = self.neighbours(v).fold((DVec3::ZERO, 0.0), |(s, c), u| {
+            (s + self.surface.vertices[u], c + 1.0)
+        });
+        let offset = sum / count - x;
+        0.5 * (offset - offset.dot(normal) * normal)
     }
 
     /// Moves the vertices with pending volume (see [`recede`]); returns what was done and the
@@ -314,16 +356,17 @@ impl Neighbourhood<'_> {
             .filter(|&v| pending[v] > 0.0)
             .collect();
         let CappedMoves {
-            normal,
+            direction,
             area,
             mut depth,
-            mut limited_moves,
+            limited_moves: capped_moves,
         } = self.capped_moves(&candidates, pending, rule.cap_fraction);
-        limited_moves += self.keep_paths_clear(&candidates, &normal, &mut depth);
+        let mut limited_moves = capped_moves;
+        limited_moves += self.keep_paths_clear(&candidates, &direction, &mut depth);
         let facets = self.facets_of(&candidates);
         let pairs = self.facet_pairs(&facets);
         limited_moves +=
-            keep_facets_from_flipping(surface, self.grid, &facets, &pairs, &normal, &mut depth);
+            keep_facets_from_flipping(surface, self.grid, &facets, &pairs, &direction, &mut depth);
         // The scale that makes the volume exact can still break a guard the unscaled moves
         // kept: the corners of the facets it breaks stop, and the scale is found again.
         let mut attempt = 0;
@@ -337,6 +380,7 @@ impl Neighbourhood<'_> {
                 let region = (DVec3::ZERO, DVec3::ZERO);
                 let done = Recession {
                     limited_moves,
+                    capped_moves,
                     merged_segments: 0,
                     region,
                     moved,
@@ -348,8 +392,10 @@ impl Neighbourhood<'_> {
             let still_pending =
                 pending.iter().sum::<f64>() - claimed.iter().map(|c| c.1).sum::<f64>();
             let target = settled_volume + still_pending;
-            let moves: Vec<(usize, DVec3)> =
-                moved.iter().map(|&v| (v, -normal[v] * depth[v])).collect();
+            let moves: Vec<(usize, DVec3)> = moved
+                .iter()
+                .map(|&v| (v, -direction[v] * depth[v]))
+                .collect();
             let scale = volume_scale(surface, &facets, &moves, target)?;
             let mut x = surface.vertices.clone();
             for &(v, m) in &moves {
@@ -378,6 +424,7 @@ impl Neighbourhood<'_> {
         }
         let done = Recession {
             limited_moves,
+            capped_moves,
             merged_segments: 0,
             region,
             moved,
@@ -388,14 +435,14 @@ impl Neighbourhood<'_> {
     /// Stops every vertex whose path inward (lengthened by the largest volume scale) would
     /// cross a facet it is not a corner of: it would pass through a thin part of the tool.
     /// Returns the moves stopped.
-    fn keep_paths_clear(&self, vertices: &[usize], normal: &[DVec3], depth: &mut [f64]) -> u64 {
+    fn keep_paths_clear(&self, vertices: &[usize], direction: &[DVec3], depth: &mut [f64]) -> u64 {
         let mut stopped = 0;
         for &v in vertices {
             if depth[v] == 0.0 {
                 continue;
             }
             let from = self.surface.vertices[v];
-            let to = from - normal[v] * (depth[v] * MAX_SCALE);
+            let to = from - direction[v] * (depth[v] * MAX_SCALE);
             let own = self.topology.facets_at(v);
             let crosses = self
                 .grid
@@ -448,7 +495,7 @@ fn keep_facets_from_flipping(
     grid: &FacetGrid,
     facets: &[usize],
     pairs: &[(usize, usize)],
-    normals: &[DVec3],
+    directions: &[DVec3],
     depth: &mut [f64],
 ) -> u64 {
     let corners = surface.corner_count();
@@ -459,7 +506,7 @@ fn keep_facets_from_flipping(
         for &k in facets {
             for &v in &surface.facets[k][..corners] {
                 let v = v as usize;
-                moved[v] = surface.vertices[v] - normals[v] * (depth[v] * MAX_SCALE);
+                moved[v] = surface.vertices[v] - directions[v] * (depth[v] * MAX_SCALE);
             }
         }
         let bad = invalid_facets(surface, grid, facets, pairs, &moved);

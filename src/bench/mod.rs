@@ -1,6 +1,8 @@
 //! `rockcut bench`: step rates of bonded blocks under platen compression (2D and 3D, several
 //! sizes, bond networks and thread counts) and of the shipped cutting scenes, packing times, and
-//! the cost of a tool, of heat and of Rerun logging.
+//! the cost of a tool, of heat, of wear and of Rerun logging, with each scene's time per stage.
+
+mod stage_profile;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -21,6 +23,7 @@ use rockcut_systems::params::{ContactLaw, Dimension, SimClock};
 use rockcut_systems::tools::{Tool, ToolFacets, ToolMotion};
 use rockcut_systems::{AssemblySetup, Simulation, Stage};
 
+use self::stage_profile::{add_stage_clock, reset_stage_clock, shares, stage_times, StageTime};
 use crate::error::AppError;
 use crate::scene::setup::ready;
 use crate::scene::tool_shapes::Pick;
@@ -51,6 +54,8 @@ pub struct BenchRow {
     pub physics: Vec<String>,
     /// Whether a tool touched the rock before the timing began; null for the block.
     pub engaged: Option<bool>,
+    /// A scene's time per step in each stage over the timed steps; empty for the block.
+    pub stages: Vec<StageTime>,
 }
 
 /// What to measure.
@@ -182,6 +187,7 @@ fn measure(
         bond_steps_per_s: sps * intact as f64,
         physics,
         engaged: None,
+        stages: Vec::new(),
     })
 }
 
@@ -201,7 +207,8 @@ fn header() -> String {
     )
 }
 
-fn line(row: &BenchRow) -> String {
+/// The row's case with its physics and whether it cut.
+fn label(row: &BenchRow) -> String {
     let mut case = row.case.clone();
     if !row.physics.is_empty() {
         case += &format!(" (+{})", row.physics.join(", "));
@@ -209,6 +216,11 @@ fn line(row: &BenchRow) -> String {
     if row.engaged == Some(false) {
         case += " [not cutting yet]";
     }
+    case
+}
+
+fn line(row: &BenchRow) -> String {
+    let case = label(row);
     format!(
         "{:<44} {:>3} {:>9} {:>8} {:>5} {:>7.2} {:>8} {:>9.3} {:>17.3e} {:>17.3e}",
         case,
@@ -298,8 +310,8 @@ pub fn run(plan: &BenchPlan, json: bool) -> Result<(), AppError> {
 }
 
 /// Rows for one scene: prepared as `rockcut run` prepares it, run until its first tool touches
-/// the rock (at most half its steps and `MAX_APPROACH_S` of wall time), then timed on each
-/// thread count. The notes say when it was engaged and what the whole run would take.
+/// the rock, then timed on each thread count with the time of each stage. A scene with a wear
+/// section is timed again without it, and a note says what wear adds to its step.
 fn scene_rows(
     path: &Path,
     threads: &[usize],
@@ -307,17 +319,38 @@ fn scene_rows(
     notes: &mut Vec<String>,
 ) -> Result<Vec<BenchRow>, AppError> {
     let file = SceneFile::load(path)?;
+    let mut rows = timed_scene(&file, threads, steps, notes)?;
+    if file.scene.wear.is_some() {
+        let mut without = file.clone();
+        without.scene.wear = None;
+        let plain = timed_scene(&without, threads, steps, notes)?;
+        for (worn, sharp) in rows.iter().zip(&plain) {
+            notes.push(wear_note(&file.scene.name, worn, sharp));
+        }
+        rows.extend(plain);
+    }
+    Ok(rows)
+}
+
+/// The rows of one prepared scene (see [`scene_rows`]); the notes say when it was engaged, what
+/// the whole run would take and where each row's step went.
+fn timed_scene(
+    file: &SceneFile,
+    threads: &[usize],
+    steps: usize,
+    notes: &mut Vec<String>,
+) -> Result<Vec<BenchRow>, AppError> {
     let most = *threads.iter().max().unwrap_or(&1);
     let started = Instant::now();
-    let mut ready = pool(most)?.install(|| ready(&file))?;
+    let mut ready = pool(most)?.install(|| ready(file))?;
     let prepared_s = started.elapsed().as_secs_f64();
     let started = Instant::now();
     const MAX_APPROACH_S: f64 = 90.0;
     let limit = (ready.steps / 2).max(1);
     let engaged = pool(most)?.install(|| run_until_engaged(&mut ready.sim, limit, MAX_APPROACH_S));
+    let name = &file.scene.name;
     notes.push(format!(
-        "{}: prepared in {prepared_s:.1} s; {} after {} steps ({:.1} s)",
-        file.scene.name,
+        "{name}: prepared in {prepared_s:.1} s; {} after {} steps ({:.1} s)",
         if engaged {
             "a tool touched the rock"
         } else {
@@ -334,28 +367,64 @@ fn scene_rows(
     .filter(|(on, _)| *on)
     .map(|(_, name)| name.to_string())
     .collect();
+    add_stage_clock(&mut ready.sim);
     let mut rows = Vec::new();
     for &t in threads {
-        let mut row = measure(
-            &file.scene.name,
-            &mut ready.sim,
-            t,
-            steps,
-            None,
-            physics.clone(),
-        )?;
+        reset_stage_clock(&mut ready.sim);
+        let mut row = measure(name, &mut ready.sim, t, steps, None, physics.clone())?;
         row.engaged = Some(engaged);
+        row.stages = stage_times(&ready.sim);
+        notes.push(format!(
+            "{} on {}, time per stage: {}",
+            label(&row),
+            threads_label(t),
+            shares(&row.stages)
+        ));
         rows.push(row);
     }
     if let Some(fastest) = rows.iter().map(|r| r.ms_per_step).reduce(f64::min) {
         notes.push(format!(
-            "{}: its {} steps would take {} at its fastest rate above",
-            file.scene.name,
+            "{name}: its {} steps would take {} at its fastest rate above",
             ready.steps,
             duration(ready.steps as f64 * fastest / 1e3)
         ));
     }
     Ok(rows)
+}
+
+/// What wear adds to a step of `scene`: the row with wear against the row without it (same
+/// thread count), in the stages wear changes: Wear (accumulating), Reshape, and the tool
+/// contacts (Neighbours and Forces: the search over the surface the wear section refines). The
+/// other stages do not depend on wear; comparing whole steps would add this machine's noise.
+fn wear_note(scene: &str, worn: &BenchRow, sharp: &BenchRow) -> String {
+    let stage = |row: &BenchRow, name: &str| {
+        row.stages
+            .iter()
+            .find(|t| t.stage == name)
+            .map_or(0.0, |t| t.ms_per_step)
+    };
+    let contacts = |row: &BenchRow| stage(row, "Neighbours") + stage(row, "Forces");
+    let base: f64 = sharp.stages.iter().map(|t| t.ms_per_step).sum();
+    let percent = |ms: f64| 100.0 * ms / base;
+    let (accumulate, reshape) = (stage(worn, "Wear"), stage(worn, "Reshape"));
+    let refined = contacts(worn) - contacts(sharp);
+    format!(
+        "{scene} on {}: wear adds {:+.1} % to a step: accumulating {:+.1} %, reshaping {:+.1} %, tool contacts on the refined surface {:+.1} %",
+        threads_label(worn.threads),
+        percent(accumulate + reshape + refined),
+        percent(accumulate),
+        percent(reshape),
+        percent(refined)
+    )
+}
+
+/// "1 thread", "2 threads".
+fn threads_label(threads: usize) -> String {
+    if threads == 1 {
+        "1 thread".into()
+    } else {
+        format!("{threads} threads")
+    }
 }
 
 /// `seconds` in seconds below a minute, else in minutes.
