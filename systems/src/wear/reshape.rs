@@ -361,8 +361,8 @@ impl Neighbourhood<'_> {
             mut depth,
             limited_moves: capped_moves,
         } = self.capped_moves(&candidates, pending, rule.cap_fraction);
-        let mut limited_moves = capped_moves;
-        limited_moves += self.keep_paths_clear(&candidates, &direction, &mut depth);
+        let mut limited_moves =
+            capped_moves + self.keep_paths_clear(&candidates, &direction, &mut depth);
         let facets = self.facets_of(&candidates);
         let pairs = self.facet_pairs(&facets);
         limited_moves +=
@@ -377,12 +377,11 @@ impl Neighbourhood<'_> {
                 .filter(|&v| depth[v] > 0.0)
                 .collect();
             if moved.is_empty() {
-                let region = (DVec3::ZERO, DVec3::ZERO);
                 let done = Recession {
                     limited_moves,
                     capped_moves,
                     merged_segments: 0,
-                    region,
+                    region: (DVec3::ZERO, DVec3::ZERO),
                     moved,
                 };
                 return Some((done, surface.vertices.clone()));
@@ -391,16 +390,12 @@ impl Neighbourhood<'_> {
                 moved.iter().map(|&v| (v, depth[v] * area[v])).collect();
             let still_pending =
                 pending.iter().sum::<f64>() - claimed.iter().map(|c| c.1).sum::<f64>();
-            let target = settled_volume + still_pending;
             let moves: Vec<(usize, DVec3)> = moved
                 .iter()
                 .map(|&v| (v, -direction[v] * depth[v]))
                 .collect();
-            let scale = volume_scale(surface, &facets, &moves, target)?;
-            let mut x = surface.vertices.clone();
-            for &(v, m) in &moves {
-                x[v] += m * scale;
-            }
+            let x =
+                exact_volume_positions(surface, &facets, &moves, settled_volume + still_pending)?;
             let bad = invalid_facets(surface, self.grid, &facets, &pairs, &x);
             if bad.is_empty() {
                 break (moved, claimed, x);
@@ -627,6 +622,21 @@ fn oriented_size(surface: &ToolSurface, x: &[DVec3], k: usize) -> DVec3 {
             DVec3::new(t.y, -t.x, 0.0)
         }
     }
+}
+
+/// The vertices moved by λ·`moves`, λ the [`volume_scale`] that makes them enclose `target`.
+fn exact_volume_positions(
+    surface: &ToolSurface,
+    facets: &[usize],
+    moves: &[(usize, DVec3)],
+    target: f64,
+) -> Option<Vec<DVec3>> {
+    let scale = volume_scale(surface, facets, moves, target)?;
+    let mut x = surface.vertices.clone();
+    for &(v, m) in moves {
+        x[v] += m * scale;
+    }
+    Some(x)
 }
 
 /// The λ for which the vertices moved by λ·`moves` enclose `target` (secant iteration from
