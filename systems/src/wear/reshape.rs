@@ -23,6 +23,11 @@
 //! [`ReshapeRule::max_slope`] times their distance (Gauss–Seidel sweeps over the edges, volume
 //! kept exactly): the crater widens instead of deepening, and a tip blunts into a wear flat.
 //!
+//! Vertices that recede together along converging normals, as in a crater, close up, and their
+//! shorter edges would cap their moves: each receding vertex off a crease also moves halfway to
+//! the mean of its neighbours within its tangent plane, no farther than it recedes (a Laplacian
+//! smoothing in that plane, which changes the volume only at second order).
+//!
 //! The first-order volume Σ d_v·A_v differs from the volume the moved facets enclose at second
 //! order in d/edge; all moves are scaled by one factor λ (≈ 1), found by secant iteration, so
 //! that the enclosed volume is exactly the initial volume less the worn volume plus what is
