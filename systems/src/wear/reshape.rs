@@ -409,14 +409,7 @@ impl Neighbourhood<'_> {
             if attempt > FLIP_ROUNDS {
                 return None;
             }
-            for k in bad {
-                for &v in &surface.facets[k][..surface.corner_count()] {
-                    if depth[v as usize] > 0.0 {
-                        depth[v as usize] = 0.0;
-                        limited_moves += 1;
-                    }
-                }
-            }
+            limited_moves += shorten_corners(surface, &bad, 0.0, &mut depth);
         };
         let region = swept_box(&surface.vertices, &x, &moved);
         for &(v, c) in &claimed {
@@ -513,17 +506,22 @@ fn keep_facets_from_flipping(
         if bad.is_empty() {
             break;
         }
-        for k in bad {
-            for &v in &surface.facets[k][..corners] {
-                let v = v as usize;
-                if depth[v] > 0.0 {
-                    depth[v] = if round == FLIP_ROUNDS {
-                        0.0
-                    } else {
-                        0.5 * depth[v]
-                    };
-                    shortened += 1;
-                }
+        let factor = if round == FLIP_ROUNDS { 0.0 } else { 0.5 };
+        shortened += shorten_corners(surface, &bad, factor, depth);
+    }
+    shortened
+}
+
+/// Multiplies the moves at the corners of each facet of `bad` by `factor` (0 stops them), once
+/// per listing of the facet; returns the moves shortened.
+fn shorten_corners(surface: &ToolSurface, bad: &[usize], factor: f64, depth: &mut [f64]) -> u64 {
+    let mut shortened = 0;
+    for &k in bad {
+        for &v in &surface.facets[k][..surface.corner_count()] {
+            let v = v as usize;
+            if depth[v] > 0.0 {
+                depth[v] *= factor;
+                shortened += 1;
             }
         }
     }
