@@ -199,7 +199,7 @@ impl ElementContacts {
     ) {
         let fresh = self.built.is_some_and(|(position, rotation, count)| {
             let turned = (rotation.inverse() * tool.rotation).to_axis_angle().1.abs();
-            let moved = position.distance(tool.position) + turned * facets.surface.reach();
+            let moved = position.distance(tool.position) + turned * facets.reach_bound();
             count == rebuilds && moved <= 0.5 * skin
         });
         if fresh {

@@ -795,15 +795,6 @@ impl FacetGrid {
         (lo - p).max(p - hi).max(DVec3::ZERO).length_squared()
     }
 
-    /// The radius about the body origin of a sphere that holds every box a facet is listed
-    /// over, so every facet (a moved facet that leaves its box gets a new grid): an upper bound
-    /// of the surface's reach without a pass over the vertices (m).
-    pub fn reach_bound(&self) -> f64 {
-        let (lo, hi) = self.bounds();
-        let margin = LISTING_MARGIN * self.cell;
-        (lo - margin).abs().max((hi + margin).abs()).length()
-    }
-
     /// The body-frame box the grid covers (min, max).
     pub fn bounds(&self) -> (DVec3, DVec3) {
         let size = DVec3::new(

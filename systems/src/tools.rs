@@ -58,6 +58,9 @@ pub struct ToolFacets {
     pub grid: FacetGrid,
     pub pseudo_normals: PseudoNormals,
     pub topology: Topology,
+    /// At least the surface's reach (its farthest vertex from the body origin, m), kept as
+    /// vertices move, so that a step need not pass over them all to know it.
+    reach_bound: f64,
 }
 
 impl ToolFacets {
@@ -67,8 +70,14 @@ impl ToolFacets {
             grid: FacetGrid::build(&surface, cell),
             pseudo_normals: PseudoNormals::of(&surface),
             topology: Topology::of(&surface),
+            reach_bound: surface.reach(),
             surface,
         }
+    }
+
+    /// An upper bound of [`ToolSurface::reach`], exact until a vertex moves inwards (m).
+    pub fn reach_bound(&self) -> f64 {
+        self.reach_bound
     }
 
     /// The same facets with the vertices in `moved` moved to `vertices`: the pseudo-normals
@@ -76,6 +85,10 @@ impl ToolFacets {
     /// box it is listed over.
     pub fn move_vertices(&mut self, vertices: Vec<DVec3>, moved: &[usize]) {
         self.surface.vertices = vertices;
+        self.reach_bound = moved
+            .iter()
+            .map(|&v| self.surface.vertices[v].length())
+            .fold(self.reach_bound, f64::max);
         let mut changed: Vec<usize> = moved
             .iter()
             .flat_map(|&v| self.topology.facets_at(v).iter().map(|&k| k as usize))
@@ -263,11 +276,9 @@ impl ToolContacts {
         let fresh = self.built.is_some_and(|(position, rotation, count)| {
             let turned = (rotation.inverse() * tool.rotation).to_axis_angle().1.abs();
             let shifted = position.distance(tool.position);
-            let within = |reach: f64| shifted + turned * reach <= 0.5 * skin;
-            // The grid's bound on the reach settles most steps without a pass over the
-            // vertices (a refined disc has 40 000); the exact reach decides the rest.
-            count == rebuilds
-                && (within(facets.grid.reach_bound()) || within(facets.surface.reach()))
+            // The kept bound on the reach spares a pass over the vertices (a refined disc
+            // has 40 000) every step.
+            count == rebuilds && shifted + turned * facets.reach_bound() <= 0.5 * skin
         });
         if fresh {
             return;
@@ -371,7 +382,7 @@ pub fn move_tools(clock: Res<SimClock>, mut tools: Query<&mut Tool>) {
 /// Signed distance (m) from the world point `x` to the tool's surface, negative inside it.
 pub fn signed_distance(tool: &Tool, facets: &ToolFacets, x: DVec3) -> f64 {
     let q = tool.rotation.inverse() * (x - tool.position);
-    let reach = q.length() + 2.0 * facets.surface.reach();
+    let reach = q.length() + 2.0 * facets.reach_bound();
     let Some(hit) = facets.grid.closest(&facets.surface, q, reach) else {
         return f64::INFINITY;
     };

@@ -4,6 +4,7 @@
 
 use glam::DVec3;
 use rockcut_systems::tool_geometry::{FacetGrid, ToolSurface};
+use rockcut_systems::tools::ToolFacets;
 
 /// A 10 mm cube, outward, refined to 1 mm edges.
 fn refined_cube() -> ToolSurface {
@@ -76,21 +77,28 @@ fn the_nearest_facet_does_not_depend_on_the_cell_size_or_the_starting_facet() {
     assert!(found > 1000, "{found} points within reach");
 }
 
-/// The grid's bound on the reach holds the surface, and stays a bound for any cell size.
+/// The tool's kept bound on the reach is the reach, and stays at least the reach as vertices
+/// move out and in.
 #[test]
-fn the_grid_bounds_the_reach_of_its_surface() {
+fn the_kept_reach_bounds_the_surface_as_vertices_move() {
     let surface = refined_cube();
-    for cell in [1.5e-3, 2e-3, 3e-3, 1.0] {
-        let bound = FacetGrid::build(&surface, cell).reach_bound();
-        assert!(
-            bound >= surface.reach(),
-            "cell {cell}: {bound} < {}",
-            surface.reach()
-        );
-        // The cube's corners lie within a few cells of the bound.
-        assert!(
-            bound <= surface.reach() + 2.0 * 3f64.sqrt() * cell,
-            "cell {cell}: {bound}"
-        );
-    }
+    let mut facets = ToolFacets::new(surface.clone(), 2e-3);
+    assert_eq!(facets.reach_bound(), surface.reach());
+    let farthest = (0..surface.vertices.len())
+        .max_by(|&a, &b| {
+            surface.vertices[a]
+                .length()
+                .total_cmp(&surface.vertices[b].length())
+        })
+        .expect("vertices");
+    let mut vertices = surface.vertices.clone();
+    vertices[farthest] *= 1.2;
+    facets.move_vertices(vertices.clone(), &[farthest]);
+    let out = facets.surface.reach();
+    assert!(out > surface.reach());
+    assert_eq!(facets.reach_bound(), out);
+    vertices[farthest] *= 0.5;
+    facets.move_vertices(vertices, &[farthest]);
+    assert!(facets.reach_bound() >= facets.surface.reach());
+    assert!(facets.surface.reach() < out);
 }
