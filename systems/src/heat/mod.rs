@@ -12,6 +12,7 @@
 
 pub mod conduction;
 pub mod exposure;
+pub mod horizon;
 pub mod tool_body;
 
 use bevy_ecs::prelude::*;
@@ -28,7 +29,7 @@ use crate::walls::WallContacts;
 use crate::{Simulation, Stage};
 
 use conduction::{overlap_radius, pair_exchange, particle_conductance, tool_conductance};
-pub use tool_body::{TipMaterial, ToolThermal};
+pub use tool_body::{ContactHeat, TipMaterial, ToolThermal};
 
 /// The longest thermal interval, in mechanical steps, so that temperatures stay current.
 pub const MAX_INTERVAL: u64 = 1000;
@@ -413,6 +414,10 @@ pub fn tool_contact_heat(
                 );
                 heat_particle(thermal, &mut ledger, i, -flow);
                 body.temperature[node] += flow / body.capacity[node];
+                let received = &mut body.received;
+                received.heat_j[node] += tool_share * q + flow;
+                received.conductance_j_per_k[node] += h * clock.dt;
+                received.first_contact_s.get_or_insert(clock.time);
             }
         }
     }

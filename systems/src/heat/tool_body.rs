@@ -24,6 +24,29 @@ pub struct TipMaterial {
     pub length: f64,
 }
 
+/// What a tool's contacts gave each of its thermal nodes, summed since the start.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ContactHeat {
+    /// Heat received (J; 2D per m of thickness): the tool's share of the friction heat plus
+    /// what conduction across the contact brought from the rock (negative when it took).
+    pub heat_j: Vec<f64>,
+    /// Σ H·Δt of the contact conductances (J/K; 2D per m): divided by a duration, the mean
+    /// conductance to the rock.
+    pub conductance_j_per_k: Vec<f64>,
+    /// When a contact first heated the tool (s).
+    pub first_contact_s: Option<f64>,
+}
+
+impl ContactHeat {
+    fn zero(nodes: usize) -> Self {
+        Self {
+            heat_j: vec![0.0; nodes],
+            conductance_j_per_k: vec![0.0; nodes],
+            first_contact_s: None,
+        }
+    }
+}
+
 /// Thermal nodes of one tool, in its body frame. A component on the tool's entity.
 #[derive(Component, Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ToolThermal {
@@ -45,6 +68,10 @@ pub struct ToolThermal {
     pub surface_area: Vec<f64>,
     /// The nodes the tool's contacts of the last step heated.
     pub contact_nodes: Vec<u32>,
+    /// What the contacts gave each node since the start: the heat (J, friction share and
+    /// conduction from the rock) and Σ H·Δt of their conductance to the rock (J/K). The thermal
+    /// horizon reads its mean heat input from them.
+    pub received: ContactHeat,
     /// Node index of every lattice cell (`u32::MAX` outside the tool).
     lattice: Vec<u32>,
     origin: DVec3,
@@ -109,6 +136,7 @@ impl ToolThermal {
                 }
             }
         }
+        let count = nodes.len();
         let mut body = Self {
             spacing,
             temperature: vec![initial_c; nodes.len()],
@@ -122,11 +150,13 @@ impl ToolThermal {
             nodes,
             links,
             contact_nodes: Vec::new(),
+            received: ContactHeat::default(),
             lattice,
             origin,
             dims,
         };
         body.spread_surface_area(facets.surface.area());
+        body.received = ContactHeat::zero(count);
         Ok(body)
     }
 
@@ -231,6 +261,10 @@ impl ToolThermal {
         keep(&mut self.capacity);
         keep(&mut self.conductivity);
         keep(&mut self.effusivity);
+        let removed_nodes: Vec<DVec3> = (0..self.nodes.len())
+            .filter(|&n| remove[n])
+            .map(|n| self.nodes[n])
+            .collect();
         let mut k = 0;
         self.nodes.retain(|_| {
             k += 1;
@@ -255,7 +289,31 @@ impl ToolThermal {
             .iter()
             .map(|&f| f as f64 * per_face)
             .collect();
+        self.received = self.received_kept(removed_nodes, remove);
         heat
+    }
+
+    /// The contact records of the nodes kept after removing those flagged in `remove` (the
+    /// body already renumbered), each removed node's record added to the surface node now
+    /// nearest it, so that the heat the surface took is kept.
+    fn received_kept(&self, removed_nodes: Vec<DVec3>, remove: &[bool]) -> ContactHeat {
+        let mut kept = ContactHeat {
+            first_contact_s: self.received.first_contact_s,
+            ..ContactHeat::zero(self.nodes.len())
+        };
+        let mut moved = 0;
+        for (n, &out) in remove.iter().enumerate() {
+            let target = if out {
+                let target = self.nearest_surface_node(removed_nodes[moved]);
+                moved += 1;
+                target
+            } else {
+                n - moved
+            };
+            kept.heat_j[target] += self.received.heat_j[n];
+            kept.conductance_j_per_k[target] += self.received.conductance_j_per_k[n];
+        }
+        kept
     }
 
     /// The surface node nearest to a body-frame point (where a contact's heat enters).
