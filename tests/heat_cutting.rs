@@ -105,3 +105,47 @@ fn temperatures_are_the_same_on_one_and_two_threads() {
     assert!(one.1.iter().any(|&t| t > 20.0), "the tool must have heated");
     assert_eq!(one, two);
 }
+
+/// `heat.horizon` continues the small 2D cut's pick for a minute of cutting in a cycle of
+/// 5 ms engaged and 15 ms free: the horizon's files are written, its heat balance closes, the
+/// tool ends far hotter than the cut left it, and the engaged input is the cut's mean.
+#[test]
+fn a_thermal_horizon_continues_the_cut_to_a_minute_of_cutting() {
+    use rockcut::scene::edit::Setting;
+    let out = tempfile::tempdir().unwrap();
+    let setting: Setting = "heat.horizon=(duration_s: 60.0, duty: Cycle(on_s: 0.005, off_s: 0.015), steps_per_phase: 10)"
+        .parse()
+        .unwrap();
+    let file =
+        SceneFile::load_with(Path::new("tests/scenes/small_pick_heat_2d.ron"), &[setting]).unwrap();
+    let summary = run_scene(&file, &options(out.path(), None), &AtomicBool::new(false)).unwrap();
+    let heat = summary.heat.expect("heat");
+    let horizon = &heat.horizon[0];
+    assert_eq!(horizon.name, "pick");
+    assert_eq!(horizon.duty_s, Some((0.005, 0.015)));
+    assert!((horizon.engaged_fraction - 0.25).abs() < 1e-12);
+    assert!((horizon.duration_s - 60.0).abs() < 1e-6 || horizon.steady);
+    // Whole cycles: the heat in is a quarter of the engaged power over the duration.
+    let expected_in = 0.25 * horizon.engaged_power_w * horizon.duration_s;
+    assert!((horizon.heat_in_j - expected_in).abs() < 1e-9 * expected_in);
+    assert!(horizon.heat_out_j > 0.0 && horizon.heat_out_j < horizon.heat_in_j);
+    // The cut's pick reached a few degrees; a minute of it, far more.
+    let cut_peak = heat.tools[0].peak_c;
+    assert!(
+        horizon.peak_c > cut_peak + 20.0,
+        "{} against {cut_peak}",
+        horizon.peak_c
+    );
+    assert!(horizon.peak_at_60_s_c.is_some());
+    let csv = std::fs::read_to_string(out.path().join("temperature_pick_horizon.csv")).unwrap();
+    assert!(csv.starts_with("t,peak_c,mean_c,contact_peak_c\n"));
+    assert!(csv.lines().count() > 1000);
+    for name in ["temperature_pick_horizon.png", "horizon_pick.vtu"] {
+        assert!(
+            out.path().join(name).metadata().unwrap().len() > 100,
+            "{name}"
+        );
+    }
+    let json = std::fs::read_to_string(out.path().join("summary.json")).unwrap();
+    assert!(json.contains("\"horizon\""));
+}

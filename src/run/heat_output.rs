@@ -11,6 +11,7 @@ use rockcut_systems::params::SimClock;
 use rockcut_systems::tools::{Tool, ToolOrder};
 use rockcut_systems::Simulation;
 
+use crate::run::horizon_output::{Horizons, ToolHorizonSummary};
 use crate::view::plot::{LinePlot, Series};
 
 /// One tool's temperature history: rows of t (s), peak, capacity-weighted mean and the peak
@@ -152,6 +153,9 @@ pub struct HeatSummary {
     pub thermal_dt_s: f64,
     pub thermal_steps: u64,
     pub tools: Vec<ToolHeatSummary>,
+    /// Each tool's thermal horizon, when the scene asks for one (`heat.horizon`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub horizon: Vec<ToolHorizonSummary>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -204,6 +208,12 @@ impl HeatSummary {
             thermal_dt_s: ledger.thermal_dt(&sim.clock()),
             thermal_steps: ledger.thermal_steps,
             tools,
+            horizon: sim
+                .world
+                .get_resource::<Horizons>()
+                .map_or(Vec::new(), |h| {
+                    h.0.iter().map(|t| t.summary.clone()).collect()
+                }),
         })
     }
 }

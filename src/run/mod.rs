@@ -5,6 +5,7 @@ pub mod blocking;
 pub mod checkpoint_file;
 pub mod element_output;
 pub mod heat_output;
+pub mod horizon_output;
 pub mod output;
 pub mod steady_cut;
 pub mod vtk_output;
@@ -371,6 +372,12 @@ impl<'a> Run<'a> {
         self.write_series()?;
         write_files(&out, &worn_tool_files(&self.sim, "", true))?;
         self.write_end_state()?;
+        if status == RunStatus::Completed {
+            if let Some(horizons) = horizon_output::run_horizons(self.file, &self.sim)? {
+                write_files(&out, &horizons.files()?)?;
+                self.sim.world.insert_resource(horizons);
+            }
+        }
         let checkpoint = out.join(CHECKPOINT_NAME);
         if status == RunStatus::Interrupted {
             self.write_checkpoint(seconds)?;

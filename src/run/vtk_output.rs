@@ -196,6 +196,35 @@ fn particles_vtk(sim: &Simulation, initial: &Clusters) -> Vtk {
     vtk("rockcut particles", DataSet::inline(piece))
 }
 
+/// Points (vertex cells) with one scalar per point, as VTU bytes: a tool's thermal nodes in
+/// world coordinates with their temperatures (the thermal horizon's end field).
+pub fn point_field_vtu(
+    points: &[glam::DVec3],
+    name: &str,
+    values: Vec<f64>,
+) -> Result<Vec<u8>, AppError> {
+    let n = points.len();
+    let piece = UnstructuredGridPiece {
+        points: flat(points.iter().copied()).into(),
+        cells: Cells {
+            cell_verts: VertexNumbers::XML {
+                connectivity: (0..n as u64).collect(),
+                offsets: (1..=n as u64).collect(),
+            },
+            types: vec![CellType::Vertex; n],
+        },
+        data: Attributes {
+            point: vec![scalars(name, values)],
+            cell: Vec::new(),
+        },
+    };
+    let mut bytes = Vec::new();
+    vtk("rockcut tool field", DataSet::inline(piece))
+        .write_xml(&mut bytes)
+        .map_err(|e| AppError(format!("cannot encode the {name} field: {e}")))?;
+    Ok(bytes)
+}
+
 fn broken_bonds_vtk(sim: &Simulation) -> Vtk {
     let p = sim.particles();
     let broken: Vec<_> = sim.bonds().list.iter().filter(|b| !b.intact).collect();

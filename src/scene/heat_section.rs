@@ -88,6 +88,10 @@ pub struct HeatSection {
     pub thermal_step: ThermalStepSpec,
     /// Every tool of the scene, by name: its thermal material.
     pub tools: BTreeMap<String, ToolHeatSpec>,
+    /// After the cut, each tool's thermal body continued alone for seconds to minutes of
+    /// cutting (docs/heat.md, "The thermal horizon").
+    #[serde(default)]
+    pub horizon: Option<crate::run::horizon_output::HorizonSpec>,
 }
 
 fn room() -> f64 {
@@ -209,6 +213,9 @@ pub fn check(file: &SceneFile) -> Result<(), SceneError> {
                 t.name, t.name
             )));
         }
+    }
+    if let Some(horizon) = &heat.horizon {
+        crate::run::horizon_output::check(horizon).map_err(|e| at(format!("heat.horizon: {e}")))?;
     }
     if let Some(name) = crate::scene::unknown_tool(scene, heat.tools.keys()) {
         return Err(at(format!(

@@ -218,3 +218,29 @@ fn a_load_spread_around_an_axle_keeps_its_total() {
     let inner = body.nearest_surface_node(DVec3::new(0.01, 0.0, 0.0));
     assert!(spread.power_w[corner] > 0.0 && spread.power_w[inner] == 0.0);
 }
+
+/// A large body filling slowly with heat (τ = C/(hA) over an hour) while its heated corner
+/// settles in seconds is not taken as steady until the whole body is: at the end the
+/// convection over the surface carries the whole input, Σ h·A_i·(T_i − T_air) = P.
+#[test]
+fn the_steady_state_waits_for_the_slowest_mode() {
+    let body = rectangle((0.0, 0.0), (0.05, 0.05), 2.5e-3, STEEL);
+    let (h_air, power) = (10.0, 20.0);
+    let c: f64 = body.capacity.iter().sum();
+    let area: f64 = body.surface_area.iter().sum();
+    let tau = c / (h_air * area);
+    assert!(tau > 3600.0, "τ = {tau} s");
+    let load = load_above(&body, 0.0475, power);
+    let mut s = setup(20.0 * tau, Duty::Continuous, h_air, 40);
+    s.tolerance_k = 0.01;
+    let horizon = run_horizon(&body, &load, &s).unwrap();
+    let steady = horizon.steady_at_s.expect("steady within 20 τ");
+    assert!(steady > 3.0 * tau, "steady at {steady} s of τ = {tau} s");
+    let convected: f64 = horizon
+        .temperature
+        .iter()
+        .zip(&body.surface_area)
+        .map(|(t, a)| h_air * a * (t - 20.0))
+        .sum();
+    assert_close(convected, power, 1e-2, "the convection carries the input");
+}

@@ -269,7 +269,7 @@ pub fn run_horizon(
     let heated: Vec<usize> = (0..n).filter(|&k| load.power_w[k] > 0.0).collect();
     let mut state = State::new(body, &heated);
     let cycle_s: f64 = phases.iter().map(|p| p.0).sum();
-    let mut cycle_ends: Vec<Vec<f64>> = Vec::new();
+    let mut cycle_ends: Vec<(Vec<f64>, f64)> = Vec::new();
     let mut steady_at_s = None;
     while state.t < setup.duration_s * (1.0 - 1e-12) && steady_at_s.is_none() {
         state.engaged_sum = vec![0.0; n];
@@ -287,7 +287,8 @@ pub fn run_horizon(
                 .map(|s| s[1])
                 .fold(f64::NEG_INFINITY, f64::max),
         ));
-        cycle_ends.push(state.temperature.clone());
+        let mean = state.samples.last().map_or(f64::NAN, |s| s[2]);
+        cycle_ends.push((state.temperature.clone(), mean));
         if settled(&cycle_ends, setup.tolerance_k) {
             steady_at_s = Some(state.t);
         }
@@ -339,28 +340,35 @@ fn factor(
         .map_err(|e| format!("the horizon's matrix does not factor: {e:?}"))
 }
 
-/// Whether the last cycles have settled: the largest change of a node over the last cycle,
-/// extrapolated as a geometric series from the change before it, is below `tolerance_k`.
-fn settled(cycle_ends: &[Vec<f64>], tolerance_k: f64) -> bool {
-    let change = |a: &[f64], b: &[f64]| {
+/// Whether the last cycles have settled. Each cycle's change, of every node and of the
+/// capacity-weighted mean, is extrapolated as a geometric series from the change before it; the
+/// rise still to come must be below `tolerance_k` for both. The mean carries the slowest mode
+/// (the whole body filling with heat), which the hottest nodes' fast settling would hide.
+fn settled(cycle_ends: &[(Vec<f64>, f64)], tolerance_k: f64) -> bool {
+    let k = cycle_ends.len();
+    if k < 3 {
+        return false;
+    }
+    let largest_change = |a: &[f64], b: &[f64]| {
         a.iter()
             .zip(b)
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max)
     };
-    let k = cycle_ends.len();
-    if k < 3 {
-        return false;
-    }
-    let last = change(&cycle_ends[k - 1], &cycle_ends[k - 2]);
-    let before = change(&cycle_ends[k - 2], &cycle_ends[k - 3]);
-    let ratio = last / before.max(f64::MIN_POSITIVE);
-    let to_come = if ratio < 1.0 {
-        last * ratio / (1.0 - ratio)
-    } else {
-        f64::INFINITY
+    let to_come = |last: f64, before: f64| {
+        let ratio = last / before.max(f64::MIN_POSITIVE);
+        if last < 1e-9 * tolerance_k {
+            0.0
+        } else if ratio < 1.0 {
+            last * ratio / (1.0 - ratio)
+        } else {
+            f64::INFINITY
+        }
     };
-    to_come < tolerance_k || last < 1e-9 * tolerance_k
+    let [a, b, c] = [&cycle_ends[k - 3], &cycle_ends[k - 2], &cycle_ends[k - 1]];
+    let nodes = to_come(largest_change(&c.0, &b.0), largest_change(&b.0, &a.0));
+    let mean = to_come((c.1 - b.1).abs(), (b.1 - a.1).abs());
+    nodes.max(mean) < tolerance_k
 }
 
 /// The horizon as it runs.

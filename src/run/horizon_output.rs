@@ -1,0 +1,454 @@
+//! The thermal horizon's side of a run (`heat.horizon`): after a completed cut, each tool's
+//! thermal body is continued alone for `duration_s` of cutting under the cut's mean heat input
+//! in its duty cycle (`rockcut_systems::heat::horizon`). Writes
+//! `temperature_<tool>_horizon.csv` and `.png`, the end field as `horizon_<tool>.vtu`, and the
+//! summary's `heat.horizon`, with the wear rate at the operating temperature. Fields and
+//! units: `scenes/README.md`; the model and its checks: docs/heat.md.
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use rockcut_systems::heat::horizon::{
+    run_horizon, Duty, EngagedLoad, Holder, HolderAt, Horizon, HorizonSetup, MAX_CYCLES,
+};
+use rockcut_systems::heat::{HeatParameters, ToolThermal};
+use rockcut_systems::tool_geometry::ToolSurface;
+use rockcut_systems::tools::{Tool, ToolFacets, ToolOrder};
+use rockcut_systems::wear::ToolWear;
+use rockcut_systems::Simulation;
+
+use crate::error::AppError;
+use crate::run::vtk_output::point_field_vtu;
+use crate::scene::{NonNegative, Positive, SceneFile, UnitFraction};
+use crate::view::plot::{LinePlot, Series};
+
+/// The scene's `heat.horizon`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HorizonSpec {
+    /// How long the tool cuts (s of real time).
+    pub duration_s: Positive,
+    #[serde(default)]
+    pub duty: DutySpec,
+    #[serde(default)]
+    pub holder: HolderSpec,
+    /// Backward-Euler steps in each engaged and each free part of a cycle.
+    #[serde(default = "forty")]
+    pub steps_per_phase: Positive,
+    /// Stop once the rise still to come is below this (K).
+    #[serde(default = "tenth")]
+    pub tolerance_k: Positive,
+}
+
+fn forty() -> Positive {
+    Positive(40.0)
+}
+
+fn tenth() -> Positive {
+    Positive(0.1)
+}
+
+/// When the tool takes heat.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+pub enum DutySpec {
+    /// From the motion: a tool turning on a cutterhead is engaged while its farthest point is
+    /// inside the rock's box, for that part of each revolution; a rolling disc always, its heat
+    /// spread around its rim; a tool moving straight cuts the block's length and returns at the
+    /// same speed.
+    #[default]
+    Auto,
+    Continuous,
+    Cycle {
+        on_s: Positive,
+        off_s: Positive,
+    },
+}
+
+/// The tool's holder: a contact coefficient over the held part of the surface.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HolderSpec {
+    /// W/(m²·K); a dry metal press fit is of order 10³ (Incropera, Fundamentals of Heat and
+    /// Mass Transfer, Table 3.1: 400–10 000 for metal interfaces in vacuum).
+    #[serde(default = "press_fit")]
+    pub coefficient_w_per_m2_k: NonNegative,
+    /// °C; default the heat section's ambient.
+    #[serde(default)]
+    pub temperature_c: Option<f64>,
+    /// The part held: the farthest fraction of the body from where the heat enters (a pick's
+    /// shank), or a disc's innermost fraction of its radius (its hub).
+    #[serde(default = "fifth")]
+    pub fraction: UnitFraction,
+}
+
+fn press_fit() -> NonNegative {
+    NonNegative(2000.0)
+}
+
+fn fifth() -> UnitFraction {
+    UnitFraction(0.2)
+}
+
+impl Default for HolderSpec {
+    fn default() -> Self {
+        Self {
+            coefficient_w_per_m2_k: press_fit(),
+            temperature_c: None,
+            fraction: fifth(),
+        }
+    }
+}
+
+/// What `run` would refuse at the end of the cut, refused before it: a duty cycle so short
+/// that the duration holds more than [`MAX_CYCLES`] of them.
+pub fn check(spec: &HorizonSpec) -> Result<(), String> {
+    if let DutySpec::Cycle { on_s, off_s } = spec.duty {
+        let cycles = spec.duration_s.0 / (on_s.0 + off_s.0);
+        if cycles > MAX_CYCLES {
+            return Err(format!(
+                "{} s of a {} s cycle is {cycles:e} cycles, more than {MAX_CYCLES}; give a longer on_s + off_s or a shorter duration_s",
+                spec.duration_s.0,
+                on_s.0 + off_s.0
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// One tool's horizon: its samples and its summary.
+#[derive(Clone, Debug)]
+pub struct ToolHorizon {
+    pub summary: ToolHorizonSummary,
+    samples: Vec<[f64; 4]>,
+    field: (Vec<DVec3>, Vec<f64>),
+}
+
+/// The horizons of a run's tools, kept for the summary.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct Horizons(pub Vec<ToolHorizon>);
+
+/// summary.json's `heat.horizon[]`.
+#[derive(Clone, Debug, Serialize)]
+pub struct ToolHorizonSummary {
+    pub name: String,
+    pub duration_s: f64,
+    /// The engaged and free parts of a cycle (s); `None` when always engaged.
+    pub duty_s: Option<(f64, f64)>,
+    pub engaged_fraction: f64,
+    /// The cut's mean heat input while engaged (W; 2D W per m of thickness), from its first
+    /// contact to its end.
+    pub engaged_power_w: f64,
+    /// The hottest temperature of the last cycle, and the hottest of the heated nodes (°C).
+    pub peak_c: f64,
+    pub contact_peak_c: f64,
+    pub mean_c: f64,
+    /// The hottest temperature after 60 s and after 300 s of cutting (°C), when the horizon
+    /// reaches them (the periodic state's peak once it has settled).
+    pub peak_at_60_s_c: Option<f64>,
+    pub peak_at_300_s_c: Option<f64>,
+    pub steady: bool,
+    pub steady_at_s: Option<f64>,
+    pub time_to_90_s: Option<f64>,
+    /// What entered and what left (J; 2D per m).
+    pub heat_in_j: f64,
+    pub heat_out_j: f64,
+    pub wear: Option<HotWear>,
+}
+
+/// Archard's wear at the operating temperature against the cut's own.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct HotWear {
+    /// The worn-volume-weighted mean of H(T_cut)/H(T_operating) over the worn surface.
+    pub softening_factor: f64,
+    /// m³ per m of cut (2D m² per m), at the cut's temperatures and at the operating ones.
+    pub rate_at_cut_temperature_m3_per_m: Option<f64>,
+    pub rate_at_operating_temperature_m3_per_m: Option<f64>,
+    /// The worn-volume-weighted mean contact temperature of each (°C).
+    pub cut_temperature_c: f64,
+    pub operating_temperature_c: f64,
+}
+
+/// Runs the horizon of every tool with a thermal body when the scene asks for one; `None`
+/// otherwise.
+pub fn run_horizons(file: &SceneFile, sim: &Simulation) -> Result<Option<Horizons>, AppError> {
+    let Some(spec) = file.scene.heat.as_ref().and_then(|h| h.horizon.as_ref()) else {
+        return Ok(None);
+    };
+    let params = *sim.world.resource::<HeatParameters>();
+    let mut out = Vec::new();
+    for &e in &sim.world.resource::<ToolOrder>().0 {
+        let entity = sim.world.entity(e);
+        let (Some(tool), Some(body)) = (entity.get::<Tool>(), entity.get::<ToolThermal>()) else {
+            continue;
+        };
+        let Some(first) = body.received.first_contact_s else {
+            continue;
+        };
+        let engaged_s = sim.clock().time - first;
+        let spins = tool.motion.free_spin_inertia.is_some() || spins_about_origin(tool);
+        let duty = duty_of(spec.duty, sim, tool, spins);
+        let mut load = EngagedLoad::of(body, engaged_s);
+        let axle = tool.base_rotation.inverse() * tool.motion.axis;
+        if spins {
+            load = load.around_axle(body, DVec3::ZERO, axle);
+        }
+        let holder_at = if spins {
+            HolderAt::Axle {
+                point: DVec3::ZERO,
+                axis: axle,
+                fraction: spec.holder.fraction.0,
+            }
+        } else {
+            HolderAt::FarFrom {
+                point: heat_centroid(body, &load),
+                fraction: spec.holder.fraction.0,
+            }
+        };
+        let setup = HorizonSetup {
+            duration_s: spec.duration_s.0,
+            duty,
+            convection_w_per_m2_k: params.tool_convection,
+            ambient_c: params.ambient_c,
+            rock_c: params.initial_c,
+            holder: Holder {
+                at: holder_at,
+                coefficient_w_per_m2_k: spec.holder.coefficient_w_per_m2_k.0,
+                temperature_c: spec.holder.temperature_c.unwrap_or(params.ambient_c),
+            },
+            steps_per_phase: spec.steps_per_phase.0.ceil() as usize,
+            tolerance_k: spec.tolerance_k.0,
+        };
+        let horizon = run_horizon(body, &load, &setup)
+            .map_err(|e| AppError(format!("tool \"{}\": the thermal horizon: {e}", tool.name)))?;
+        let wear = match (entity.get::<ToolWear>(), entity.get::<ToolFacets>()) {
+            (Some(w), Some(f)) => hot_wear(sim, tool, (w, &f.surface), body, &horizon),
+            _ => None,
+        };
+        out.push(ToolHorizon {
+            summary: summary_of(tool, &setup, &load, &horizon, wear),
+            field: (
+                body.nodes.iter().map(|&x| tool.to_world(x)).collect(),
+                horizon.temperature.clone(),
+            ),
+            samples: horizon.samples,
+        });
+    }
+    Ok(Some(Horizons(out)))
+}
+
+/// Whether the tool turns about its own origin as it moves (a rolling disc).
+fn spins_about_origin(tool: &Tool) -> bool {
+    tool.motion.omega != 0.0 && tool.motion.center.distance(tool.origin) < 1e-9
+}
+
+/// The duty a tool cuts in (see [`DutySpec::Auto`]).
+fn duty_of(spec: DutySpec, sim: &Simulation, tool: &Tool, spins: bool) -> Duty {
+    match spec {
+        DutySpec::Continuous => Duty::Continuous,
+        DutySpec::Cycle { on_s, off_s } => Duty::Cycle {
+            on_s: on_s.0,
+            off_s: off_s.0,
+        },
+        DutySpec::Auto if spins => Duty::Continuous,
+        DutySpec::Auto => {
+            let (lo, hi) = rock_box(sim);
+            if tool.motion.omega != 0.0 {
+                let period = std::f64::consts::TAU / tool.motion.omega.abs();
+                let fraction = engaged_fraction_of_turn(tool, lo, hi);
+                Duty::Cycle {
+                    on_s: fraction * period,
+                    off_s: (1.0 - fraction) * period,
+                }
+            } else {
+                let v = tool.motion.velocity;
+                let along = (hi - lo).dot(v.normalize().abs());
+                let cut = along / v.length();
+                Duty::Cycle {
+                    on_s: cut,
+                    off_s: cut,
+                }
+            }
+        }
+    }
+}
+
+/// The particles' bounding box at the start of the horizon (the block's).
+fn rock_box(sim: &Simulation) -> (DVec3, DVec3) {
+    let p = sim.particles();
+    p.position.iter().fold(
+        (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)),
+        |(lo, hi), &x| (lo.min(x), hi.max(x)),
+    )
+}
+
+/// The part of a turn about the cutterhead's axis in which the tool's point farthest from the
+/// axis lies inside the box [lo, hi] (sampled at 3 600 angles).
+fn engaged_fraction_of_turn(tool: &Tool, lo: DVec3, hi: DVec3) -> f64 {
+    let (centre, axis) = (tool.motion.center, tool.motion.axis.normalize());
+    let apex = tool.to_world(DVec3::ZERO);
+    let d = if lo.z == hi.z { 2 } else { 3 };
+    let inside = |x: DVec3| (0..d).all(|k| x[k] >= lo[k] && x[k] <= hi[k]);
+    let samples = 3600;
+    let engaged = (0..samples)
+        .filter(|&k| {
+            let turn = glam::DQuat::from_axis_angle(
+                axis,
+                std::f64::consts::TAU * k as f64 / samples as f64,
+            );
+            inside(centre + turn * (apex - centre))
+        })
+        .count();
+    engaged as f64 / samples as f64
+}
+
+/// The power-weighted mean position of the heated nodes (body frame).
+fn heat_centroid(body: &ToolThermal, load: &EngagedLoad) -> DVec3 {
+    let total = load.total_power_w();
+    body.nodes
+        .iter()
+        .zip(&load.power_w)
+        .map(|(&x, &p)| x * p)
+        .sum::<DVec3>()
+        / total
+}
+
+/// Archard's rate at the horizon's engaged temperatures against the cut's (see [`HotWear`]):
+/// each vertex's worn volume (its depth times its area) weighs H at the thermal node nearest
+/// it, now and in the horizon.
+fn hot_wear(
+    sim: &Simulation,
+    tool: &Tool,
+    (wear, surface): (&ToolWear, &ToolSurface),
+    body: &ToolThermal,
+    horizon: &Horizon,
+) -> Option<HotWear> {
+    let vertices = &surface.vertices;
+    let areas = wear.vertex_areas();
+    let (mut weight, mut ratio, mut t_cut, mut t_op) = (0.0, 0.0, 0.0, 0.0);
+    for (v, &x) in vertices.iter().enumerate().take(wear.depth.len()) {
+        let w = wear.depth[v] * areas[v] + wear.pending[v];
+        if w <= 0.0 {
+            continue;
+        }
+        let node = body.nearest_surface_node(x);
+        let material = wear.materials.at(x);
+        let (cut, operating) = (body.temperature[node], horizon.engaged_temperature[node]);
+        weight += w;
+        ratio += w * material.hardness.at(cut) / material.hardness.at(operating);
+        t_cut += w * cut;
+        t_op += w * operating;
+    }
+    if weight <= 0.0 {
+        return None;
+    }
+    let softening_factor = ratio / weight;
+    let (_, rate) = crate::run::wear_output::per_metre(sim, tool, wear.worn_volume);
+    Some(HotWear {
+        softening_factor,
+        rate_at_cut_temperature_m3_per_m: rate,
+        rate_at_operating_temperature_m3_per_m: rate.map(|r| r * softening_factor),
+        cut_temperature_c: t_cut / weight,
+        operating_temperature_c: t_op / weight,
+    })
+}
+
+fn summary_of(
+    tool: &Tool,
+    setup: &HorizonSetup,
+    load: &EngagedLoad,
+    horizon: &Horizon,
+    wear: Option<HotWear>,
+) -> ToolHorizonSummary {
+    let last = horizon.samples.last().copied().unwrap_or([0.0; 4]);
+    let end = last[0];
+    // Past a settled horizon's end the tool stays in its periodic state.
+    let peak_at = |t: f64| match (t > end, horizon.steady_at_s) {
+        (true, Some(_)) => Some(horizon.peak_c),
+        (true, None) => None,
+        (false, _) => horizon
+            .samples
+            .iter()
+            .filter(|s| s[0] <= t)
+            .map(|s| s[1])
+            .reduce(f64::max),
+    };
+    let cycle = match setup.duty {
+        Duty::Continuous => None,
+        Duty::Cycle { on_s, off_s } => Some((on_s, off_s)),
+    };
+    ToolHorizonSummary {
+        name: tool.name.clone(),
+        duration_s: end,
+        duty_s: cycle,
+        engaged_fraction: setup.duty.engaged_fraction(),
+        engaged_power_w: load.total_power_w(),
+        peak_c: horizon.peak_c,
+        contact_peak_c: horizon
+            .samples
+            .iter()
+            .rev()
+            .take_while(|s| s[0] >= end - cycle.map_or(end / 50.0, |c| c.0 + c.1))
+            .map(|s| s[3])
+            .fold(f64::NAN, f64::max),
+        mean_c: last[2],
+        peak_at_60_s_c: peak_at(60.0),
+        peak_at_300_s_c: peak_at(300.0),
+        steady: horizon.steady_at_s.is_some(),
+        steady_at_s: horizon.steady_at_s,
+        time_to_90_s: horizon.time_to_90_s,
+        heat_in_j: horizon.heat_in_j,
+        heat_out_j: horizon.heat_out_j,
+        wear,
+    }
+}
+
+impl Horizons {
+    /// Every file of the horizons: (file name, contents).
+    pub fn files(&self) -> Result<Vec<(String, Vec<u8>)>, AppError> {
+        let mut out = Vec::new();
+        for h in &self.0 {
+            let name = &h.summary.name;
+            let mut csv = String::from("t,peak_c,mean_c,contact_peak_c\n");
+            for s in &h.samples {
+                csv.push_str(&format!(
+                    "{:.6e},{:.4},{:.4},{:.4}\n",
+                    s[0], s[1], s[2], s[3]
+                ));
+            }
+            out.push((format!("temperature_{name}_horizon.csv"), csv.into_bytes()));
+            out.push((format!("temperature_{name}_horizon.png"), h.plot().png()));
+            let (points, values) = &h.field;
+            out.push((
+                format!("horizon_{name}.vtu"),
+                point_field_vtu(points, "temperature", values.clone())?,
+            ));
+        }
+        Ok(out)
+    }
+}
+
+impl ToolHorizon {
+    fn plot(&self) -> LinePlot {
+        let line = |label: &str, col: usize, color: [u8; 3]| Series {
+            label: label.into(),
+            points: self
+                .samples
+                .iter()
+                .filter(|s| s[col].is_finite())
+                .map(|s| (s[0], s[col]))
+                .collect(),
+            color,
+        };
+        LinePlot {
+            title: format!("tool {}: thermal horizon", self.summary.name),
+            x_label: "time of cutting (s)".into(),
+            y_label: "temperature (°C)".into(),
+            series: vec![
+                line("peak", 1, [214, 39, 40]),
+                line("heated nodes' peak", 3, [255, 127, 14]),
+                line("mean", 2, [31, 119, 180]),
+            ],
+        }
+    }
+}
