@@ -22,6 +22,7 @@ use crate::error::AppError;
 use crate::run::vtk_output::point_field_vtu;
 use crate::scene::{NonNegative, Positive, SceneFile, UnitFraction};
 use crate::view::plot::{LinePlot, Series};
+use crate::view::rerun_log::colormap;
 
 /// The scene's `heat.horizon`.
 #[derive(Clone, Debug, Deserialize)]
@@ -154,6 +155,8 @@ pub struct ToolHorizonSummary {
     pub heat_in_j: f64,
     pub heat_out_j: f64,
     pub wear: Option<HotWear>,
+    /// The wall-clock time the horizon took (s).
+    pub wall_s: f64,
 }
 
 /// Archard's wear at the operating temperature against the cut's own.
@@ -219,14 +222,17 @@ pub fn run_horizons(file: &SceneFile, sim: &Simulation) -> Result<Option<Horizon
             steps_per_phase: spec.steps_per_phase.0.ceil() as usize,
             tolerance_k: spec.tolerance_k.0,
         };
+        let started = std::time::Instant::now();
         let horizon = run_horizon(body, &load, &setup)
             .map_err(|e| AppError(format!("tool \"{}\": the thermal horizon: {e}", tool.name)))?;
         let wear = match (entity.get::<ToolWear>(), entity.get::<ToolFacets>()) {
             (Some(w), Some(f)) => hot_wear(sim, tool, (w, &f.surface), body, &horizon),
             _ => None,
         };
+        let mut summary = summary_of(tool, &setup, &load, &horizon, wear);
+        summary.wall_s = started.elapsed().as_secs_f64();
         out.push(ToolHorizon {
-            summary: summary_of(tool, &setup, &load, &horizon, wear),
+            summary,
             field: (
                 body.nodes.iter().map(|&x| tool.to_world(x)).collect(),
                 horizon.temperature.clone(),
@@ -282,11 +288,14 @@ fn rock_box(sim: &Simulation) -> (DVec3, DVec3) {
     )
 }
 
-/// The part of a turn about the cutterhead's axis in which the tool's point farthest from the
-/// axis lies inside the box [lo, hi] (sampled at 3 600 angles).
+/// The part of a turn about the cutterhead's axis in which the tool's body origin (a pick's
+/// apex) lies inside the box [lo, hi], from the pose at the start (sampled at 3 600 angles).
 fn engaged_fraction_of_turn(tool: &Tool, lo: DVec3, hi: DVec3) -> f64 {
-    let (centre, axis) = (tool.motion.center, tool.motion.axis.normalize());
-    let apex = tool.to_world(DVec3::ZERO);
+    let (centre, axis, apex) = (
+        tool.motion.center,
+        tool.motion.axis.normalize(),
+        tool.origin,
+    );
     let d = if lo.z == hi.z { 2 } else { 3 };
     let inside = |x: DVec3| (0..d).all(|k| x[k] >= lo[k] && x[k] <= hi[k]);
     let samples = 3600;
@@ -400,6 +409,7 @@ fn summary_of(
         heat_in_j: horizon.heat_in_j,
         heat_out_j: horizon.heat_out_j,
         wear,
+        wall_s: 0.0,
     }
 }
 
@@ -428,6 +438,41 @@ impl Horizons {
     }
 }
 
+/// Logs each tool's thermal horizon at its end to the recording: the thermal nodes as points
+/// under `tools/<name>/horizon_temperature`, coloured from the ambient (blue) to the horizon's
+/// hottest node (red), and the peak's history as the scalar series
+/// `tools/<name>/horizon_peak_c`, on the `horizon_time` timeline.
+pub fn log_horizons(rec: &rerun::RecordingStream, horizons: &Horizons, ambient_c: f64) {
+    for h in &horizons.0 {
+        let (points, temperature) = &h.field;
+        let hottest = temperature.iter().cloned().fold(ambient_c, f64::max);
+        let path = format!("tools/{}", h.summary.name);
+        let mut logged = Ok(());
+        for s in &h.samples {
+            rec.set_duration_secs("horizon_time", s[0]);
+            logged = logged.and(rec.log(
+                format!("{path}/horizon_peak_c"),
+                &rerun::Scalars::single(s[1]),
+            ));
+        }
+        let colors: Vec<rerun::Color> = temperature
+            .iter()
+            .map(|&t| colormap((t - ambient_c) / (hottest - ambient_c).max(1e-9)))
+            .collect();
+        let points = points.iter().map(|x| x.as_vec3().to_array());
+        logged = logged.and(rec.log(
+            format!("{path}/horizon_temperature"),
+            &rerun::Points3D::new(points).with_colors(colors),
+        ));
+        if let Err(e) = logged {
+            eprintln!(
+                "warning: the thermal horizon of tool {} was not logged: {e}",
+                h.summary.name
+            );
+        }
+    }
+}
+
 impl ToolHorizon {
     fn plot(&self) -> LinePlot {
         let line = |label: &str, col: usize, color: [u8; 3]| Series {
@@ -450,5 +495,43 @@ impl ToolHorizon {
                 line("mean", 2, [31, 119, 180]),
             ],
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rockcut_systems::params::ContactLaw;
+    use rockcut_systems::tools::ToolMotion;
+
+    /// A pick 0.7 m from its head's axis whose circle dips 8 mm into a wide block is engaged for
+    /// 2·acos((R − d)/R) of each turn (the roadheader of the paper's section 8: 4.8 %).
+    #[test]
+    fn a_pick_on_a_cutterhead_is_engaged_for_its_arc_in_the_rock() {
+        let (radius, depth) = (0.7, 0.008);
+        let centre = DVec3::new(0.0, radius - depth, 0.0);
+        let motion = ToolMotion {
+            center: centre,
+            axis: DVec3::Z,
+            omega: 1.6204,
+            ..ToolMotion::translation(DVec3::ZERO)
+        };
+        let law = ContactLaw {
+            kn: 1e9,
+            kt: 1e9,
+            friction: 0.4,
+            damping_ratio: 0.0,
+        };
+        // The apex on its circle, 0.11 m before the lowest point.
+        let apex = centre + DVec3::new(-0.11, -(radius * radius - 0.11 * 0.11f64).sqrt(), 0.0);
+        let tool = Tool::new("pick", law, motion, apex, glam::DQuat::IDENTITY);
+        let (lo, hi) = (DVec3::new(-1.0, -0.5, 0.0), DVec3::new(1.0, 0.0, 0.0));
+        let fraction = engaged_fraction_of_turn(&tool, lo, hi);
+        let exact = 2.0 * ((radius - depth) / radius).acos() / std::f64::consts::TAU;
+        assert!(
+            (fraction - exact).abs() < 1.0 / 3600.0 + 1e-12,
+            "{fraction} against {exact}"
+        );
+        assert!((exact - 0.0482).abs() < 1e-3);
     }
 }

@@ -387,6 +387,14 @@ impl<'a> Run<'a> {
         let summary = self.write_summary(status, seconds)?;
         // The outputs are on disk before the stream is flushed, so an absent viewer loses nothing.
         if let Some(rec) = self.rec.take() {
+            if let Some(horizons) = self.sim.world.get_resource::<horizon_output::Horizons>() {
+                let ambient = self
+                    .sim
+                    .world
+                    .resource::<rockcut_systems::heat::HeatParameters>()
+                    .ambient_c;
+                horizon_output::log_horizons(&rec, horizons, ambient);
+            }
             close_stream(&mut self.sim, rec, &self.opts.rerun);
         }
         Ok(summary)

@@ -573,7 +573,93 @@ impl Run {
         }
         html.push_str(&table(&rows));
         html.push_str(&self.temperature_plots(band));
+        html.push_str(&self.horizons(band));
         html
+    }
+
+    /// Each tool's thermal horizon (`heat.horizon`): its operating temperature after minutes of
+    /// cutting beside the reference band, and the wear rate at it.
+    fn horizons(&self, band: Option<(f64, f64)>) -> String {
+        let mut html = String::new();
+        for h in self.summary["heat"]["horizon"]
+            .as_array()
+            .into_iter()
+            .flatten()
+        {
+            let name = h["name"].as_str().unwrap_or("tool");
+            let f = |key: &str| h[key].as_f64().unwrap_or(f64::NAN);
+            let duty = h["duty_s"].as_array().map_or("always engaged".into(), |d| {
+                let on = d.first().and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+                let off = d.get(1).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+                format!("{on:.3} s engaged, {off:.3} s free")
+            });
+            let steady = match h["steady_at_s"].as_f64() {
+                Some(t) => format!(
+                    "steady after {t:.0} s (90 % after {:.0} s)",
+                    f("time_to_90_s")
+                ),
+                None => "not steady at the end".into(),
+            };
+            let mut rows = vec![
+                ("duration of cutting".into(), num(f("duration_s"), "s")),
+                ("duty".into(), duty),
+                (
+                    "heat input while engaged".into(),
+                    num(
+                        f("engaged_power_w"),
+                        if self.per_metre() { "W/m" } else { "W" },
+                    ),
+                ),
+                ("peak after 60 s".into(), num(f("peak_at_60_s_c"), "°C")),
+                ("peak after 300 s".into(), num(f("peak_at_300_s_c"), "°C")),
+                ("peak of the last cycle".into(), num(f("peak_c"), "°C")),
+                ("state".into(), steady),
+            ];
+            if let Some((lo, hi)) = band {
+                rows.push(("reference".into(), format!("{lo}–{hi} °C")));
+            }
+            let wear = &h["wear"];
+            if !wear.is_null() {
+                let w = |key: &str| wear[key].as_f64().unwrap_or(f64::NAN);
+                rows.push((
+                    "wear at the operating temperature".into(),
+                    format!(
+                        "×{:.3} of the cut's rate ({:.0} °C against {:.0} °C at the worn surface)",
+                        w("softening_factor"),
+                        w("operating_temperature_c"),
+                        w("cut_temperature_c")
+                    ),
+                ));
+            }
+            html.push_str(&format!("<h3>Tool {name}: thermal horizon</h3>\n"));
+            html.push_str(&table(&rows));
+            if let Some(plot) = self.horizon_plot(name, band) {
+                html.push_str(&figure(
+                    plot.svg(),
+                    "The tool's thermal body continued alone under the cut's mean heat input in its duty cycle.",
+                ));
+            }
+        }
+        html
+    }
+
+    fn horizon_plot(&self, name: &str, band: Option<(f64, f64)>) -> Option<LinePlot> {
+        let c = Columns::read(&self.dir.join(format!("temperature_{name}_horizon.csv")))?;
+        let mut lines = vec![
+            series("peak", c.points("t", "peak_c", (1.0, 1.0)), RED),
+            series("mean", c.points("t", "mean_c", (1.0, 1.0)), BLUE),
+        ];
+        let span = time_span(&lines[0].points);
+        if let Some((lo, hi)) = band {
+            lines.push(level("reference range", lo, span, GREY));
+            lines.push(level("", hi, span, GREY));
+        }
+        Some(LinePlot {
+            title: format!("tool {name}: thermal horizon"),
+            x_label: "time of cutting (s)".into(),
+            y_label: "temperature (°C)".into(),
+            series: lines,
+        })
     }
 
     /// Each tool's temperature history, beside the reference band `band` (°C) where there is one.
