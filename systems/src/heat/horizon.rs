@@ -567,8 +567,9 @@ mod tests {
         let mut ledger = HeatLedger::default();
         let dt = 1e-5;
         for _ in 0..(duration / dt).round() as usize {
-            for k in 0..n {
-                explicit.temperature[k] += power[k] * dt / explicit.capacity[k];
+            let heated = explicit.temperature.iter_mut().zip(&explicit.capacity);
+            for ((t, c), p) in heated.zip(&power) {
+                *t += p * dt / c;
             }
             explicit.conduct(&params, &mut ledger, dt);
         }
