@@ -407,4 +407,15 @@ fn heat_section_errors_name_the_material_or_tool_and_the_fix() {
     assert!(e.contains("1.5 must lie in [0, 1]"), "{e}");
     let e = heat_error("heat: (", "heat: (ambient_c: -300, ");
     assert!(e.contains("below absolute zero"), "{e}");
+    // A horizon that would run a million cycles is refused before the cut, not after it.
+    let e = heat_error(
+        "heat: (",
+        "heat: (horizon: (duration_s: 3600.0, duty: Cycle(on_s: 1e-3, off_s: 2e-3)), ",
+    );
+    assert!(
+        e.contains("heat.horizon") && e.contains("more than") && e.contains("longer on_s + off_s"),
+        "{e}"
+    );
+    let e = heat_error("heat: (", "heat: (horizon: (duration_s: -5.0), ");
+    assert!(e.contains("-5"), "{e}");
 }

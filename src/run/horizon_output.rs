@@ -178,7 +178,6 @@ pub fn run_horizons(file: &SceneFile, sim: &Simulation) -> Result<Option<Horizon
     let Some(spec) = file.scene.heat.as_ref().and_then(|h| h.horizon.as_ref()) else {
         return Ok(None);
     };
-    let params = *sim.world.resource::<HeatParameters>();
     let mut out = Vec::new();
     for &e in &sim.world.resource::<ToolOrder>().0 {
         let entity = sim.world.entity(e);
@@ -188,40 +187,7 @@ pub fn run_horizons(file: &SceneFile, sim: &Simulation) -> Result<Option<Horizon
         let Some(first) = body.received.first_contact_s else {
             continue;
         };
-        let engaged_s = sim.clock().time - first;
-        let spins = tool.motion.free_spin_inertia.is_some() || spins_about_origin(tool);
-        let duty = duty_of(spec.duty, sim, tool, spins);
-        let mut load = EngagedLoad::of(body, engaged_s);
-        let axle = tool.base_rotation.inverse() * tool.motion.axis;
-        if spins {
-            load = load.around_axle(body, DVec3::ZERO, axle);
-        }
-        let holder_at = if spins {
-            HolderAt::Axle {
-                point: DVec3::ZERO,
-                axis: axle,
-                fraction: spec.holder.fraction.0,
-            }
-        } else {
-            HolderAt::FarFrom {
-                point: heat_centroid(body, &load),
-                fraction: spec.holder.fraction.0,
-            }
-        };
-        let setup = HorizonSetup {
-            duration_s: spec.duration_s.0,
-            duty,
-            convection_w_per_m2_k: params.tool_convection,
-            ambient_c: params.ambient_c,
-            rock_c: params.initial_c,
-            holder: Holder {
-                at: holder_at,
-                coefficient_w_per_m2_k: spec.holder.coefficient_w_per_m2_k.0,
-                temperature_c: spec.holder.temperature_c.unwrap_or(params.ambient_c),
-            },
-            steps_per_phase: spec.steps_per_phase.0.ceil() as usize,
-            tolerance_k: spec.tolerance_k.0,
-        };
+        let (setup, load) = horizon_setup(spec, sim, tool, body, sim.clock().time - first);
         let started = std::time::Instant::now();
         let horizon = run_horizon(body, &load, &setup)
             .map_err(|e| AppError(format!("tool \"{}\": the thermal horizon: {e}", tool.name)))?;
@@ -241,6 +207,50 @@ pub fn run_horizons(file: &SceneFile, sim: &Simulation) -> Result<Option<Horizon
         });
     }
     Ok(Some(Horizons(out)))
+}
+
+/// What the horizon of `tool` (its thermal body `body`, engaged for `engaged_s` of the cut)
+/// runs: its setup from the scene's `spec` and the heat section, and its load while engaged.
+fn horizon_setup(
+    spec: &HorizonSpec,
+    sim: &Simulation,
+    tool: &Tool,
+    body: &ToolThermal,
+    engaged_s: f64,
+) -> (HorizonSetup, EngagedLoad) {
+    let params = *sim.world.resource::<HeatParameters>();
+    let spins = tool.motion.free_spin_inertia.is_some() || spins_about_origin(tool);
+    let mut load = EngagedLoad::of(body, engaged_s);
+    let axle = tool.base_rotation.inverse() * tool.motion.axis;
+    let fraction = spec.holder.fraction.0;
+    let at = if spins {
+        load = load.around_axle(body, DVec3::ZERO, axle);
+        HolderAt::Axle {
+            point: DVec3::ZERO,
+            axis: axle,
+            fraction,
+        }
+    } else {
+        HolderAt::FarFrom {
+            point: heat_centroid(body, &load),
+            fraction,
+        }
+    };
+    let setup = HorizonSetup {
+        duration_s: spec.duration_s.0,
+        duty: duty_of(spec.duty, sim, tool, spins),
+        convection_w_per_m2_k: params.tool_convection,
+        ambient_c: params.ambient_c,
+        rock_c: params.initial_c,
+        holder: Holder {
+            at,
+            coefficient_w_per_m2_k: spec.holder.coefficient_w_per_m2_k.0,
+            temperature_c: spec.holder.temperature_c.unwrap_or(params.ambient_c),
+        },
+        steps_per_phase: spec.steps_per_phase.0.ceil() as usize,
+        tolerance_k: spec.tolerance_k.0,
+    };
+    (setup, load)
 }
 
 /// Whether the tool turns about its own origin as it moves (a rolling disc).
