@@ -148,4 +148,34 @@ fn a_thermal_horizon_continues_the_cut_to_a_minute_of_cutting() {
     }
     let json = std::fs::read_to_string(out.path().join("summary.json")).unwrap();
     assert!(json.contains("\"horizon\""));
+    // The input's total is the contacts' heating rate over the steady cut, as the tool's
+    // temperature history records it (`received_j`).
+    assert_eq!(horizon.input_averaged_over, "steady cut");
+    let engagement = summary.tools[0].engagement.as_ref().unwrap();
+    let (from, to) = (
+        engagement.steady_from_s.unwrap(),
+        engagement.steady_to_s.unwrap(),
+    );
+    let history = std::fs::read_to_string(out.path().join("temperature_pick.csv")).unwrap();
+    let rows: Vec<[f64; 2]> = history
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            [v[0], v[4]]
+        })
+        .collect();
+    let nearest = |t: f64| {
+        *rows
+            .iter()
+            .min_by(|a, b| (a[0] - t).abs().total_cmp(&(b[0] - t).abs()))
+            .unwrap()
+    };
+    let (a, b) = (nearest(from), nearest(to));
+    let rate = (b[1] - a[1]) / (b[0] - a[0]);
+    assert!(
+        (horizon.engaged_power_w - rate).abs() < 1e-6 * rate,
+        "{} against {rate}",
+        horizon.engaged_power_w
+    );
 }

@@ -15,11 +15,12 @@ use crate::run::horizon_output::{Horizons, ToolHorizonSummary};
 use crate::view::plot::{LinePlot, Series};
 
 /// One tool's temperature history: rows of t (s), peak, capacity-weighted mean and the peak
-/// of the nodes its contacts heated in that step (°C; NaN when nothing touched it).
+/// of the nodes its contacts heated in that step (°C; NaN when nothing touched it), and the heat
+/// its contacts gave it since the start (J; 2D per m).
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct ToolTemperatures {
     pub name: String,
-    pub rows: Vec<[f64; 4]>,
+    pub rows: Vec<[f64; 5]>,
 }
 
 /// Temperatures sampled every `interval` steps (Output stage).
@@ -44,11 +45,11 @@ impl TemperatureHistory {
     pub fn files(&self) -> Vec<(String, Vec<u8>)> {
         let mut out = Vec::new();
         for t in &self.tools {
-            let mut csv = String::from("t,peak_c,mean_c,contact_peak_c\n");
+            let mut csv = String::from("t,peak_c,mean_c,contact_peak_c,received_j\n");
             for r in &t.rows {
                 csv.push_str(&format!(
-                    "{:.9e},{:.6},{:.6},{:.6}\n",
-                    r[0], r[1], r[2], r[3]
+                    "{:.9e},{:.6},{:.6},{:.6},{:.9e}\n",
+                    r[0], r[1], r[2], r[3], r[4]
                 ));
             }
             out.push((format!("temperature_{}.csv", t.name), csv.into_bytes()));
@@ -130,7 +131,24 @@ pub fn record_temperatures(
             .iter()
             .map(|&n| body.temperature[n as usize])
             .fold(f64::NAN, f64::max);
-        series.rows.push([clock.time, peak, mean, contact]);
+        let received = body.received.heat_j.iter().sum();
+        series
+            .rows
+            .push([clock.time, peak, mean, contact, received]);
+    }
+}
+
+impl ToolTemperatures {
+    /// The mean rate at which the contacts heated the tool between `from` and `to` (s; W, 2D
+    /// W per m), from the rows nearest them; `None` when the rows do not span a step of time.
+    pub fn received_rate(&self, from: f64, to: f64) -> Option<f64> {
+        let at = |t: f64| {
+            self.rows
+                .iter()
+                .min_by(|a, b| (a[0] - t).abs().total_cmp(&(b[0] - t).abs()))
+        };
+        let (a, b) = (at(from)?, at(to)?);
+        (b[0] > a[0]).then(|| (b[4] - a[4]) / (b[0] - a[0]))
     }
 }
 

@@ -137,9 +137,12 @@ pub struct ToolHorizonSummary {
     /// The engaged and free parts of a cycle (s); `None` when always engaged.
     pub duty_s: Option<(f64, f64)>,
     pub engaged_fraction: f64,
-    /// The cut's mean heat input while engaged (W; 2D W per m of thickness), from its first
-    /// contact to its end.
+    /// The cut's mean heat input while engaged (W; 2D W per m of thickness): its total over the
+    /// steady cut (the tool's share among its nodes over the whole cut), or from the first
+    /// contact to the end when the run has no steady cut.
     pub engaged_power_w: f64,
+    /// Which: "steady cut" or "cut from its first contact".
+    pub input_averaged_over: String,
     /// The hottest temperature of the last cycle, and the hottest of the heated nodes (°C).
     pub peak_c: f64,
     pub contact_peak_c: f64,
@@ -173,13 +176,18 @@ pub struct HotWear {
 }
 
 /// Runs the horizon of every tool with a thermal body when the scene asks for one; `None`
-/// otherwise.
-pub fn run_horizons(file: &SceneFile, sim: &Simulation) -> Result<Option<Horizons>, AppError> {
+/// otherwise. `steady_rates` is, for each tool in [`ToolOrder`], the rate at which its contacts
+/// heated it over its steady cut (W), where it has one: the heat input's total while engaged.
+pub fn run_horizons(
+    file: &SceneFile,
+    sim: &Simulation,
+    steady_rates: &[Option<f64>],
+) -> Result<Option<Horizons>, AppError> {
     let Some(spec) = file.scene.heat.as_ref().and_then(|h| h.horizon.as_ref()) else {
         return Ok(None);
     };
     let mut out = Vec::new();
-    for &e in &sim.world.resource::<ToolOrder>().0 {
+    for (k, &e) in sim.world.resource::<ToolOrder>().0.iter().enumerate() {
         let entity = sim.world.entity(e);
         let (Some(tool), Some(body)) = (entity.get::<Tool>(), entity.get::<ToolThermal>()) else {
             continue;
@@ -187,7 +195,16 @@ pub fn run_horizons(file: &SceneFile, sim: &Simulation) -> Result<Option<Horizon
         let Some(first) = body.received.first_contact_s else {
             continue;
         };
-        let (setup, load) = horizon_setup(spec, sim, tool, body, sim.clock().time - first);
+        let (setup, mut load) = horizon_setup(spec, sim, tool, body, sim.clock().time - first);
+        let steady_rate = steady_rates.get(k).copied().flatten();
+        if let Some(rate) = steady_rate.filter(|r| *r > 0.0) {
+            load = load.scaled_to(rate);
+        }
+        let averaged_over = if steady_rate.is_some_and(|r| r > 0.0) {
+            "steady cut"
+        } else {
+            "cut from its first contact"
+        };
         let started = std::time::Instant::now();
         let horizon = run_horizon(body, &load, &setup)
             .map_err(|e| AppError(format!("tool \"{}\": the thermal horizon: {e}", tool.name)))?;
@@ -197,6 +214,7 @@ pub fn run_horizons(file: &SceneFile, sim: &Simulation) -> Result<Option<Horizon
         };
         let mut summary = summary_of(tool, &setup, &load, &horizon, wear);
         summary.wall_s = started.elapsed().as_secs_f64();
+        summary.input_averaged_over = averaged_over.into();
         out.push(ToolHorizon {
             summary,
             field: (
@@ -420,6 +438,7 @@ fn summary_of(
         heat_out_j: horizon.heat_out_j,
         wear,
         wall_s: 0.0,
+        input_averaged_over: String::new(),
     }
 }
 

@@ -373,7 +373,8 @@ impl<'a> Run<'a> {
         write_files(&out, &worn_tool_files(&self.sim, "", true))?;
         self.write_end_state()?;
         if status == RunStatus::Completed {
-            if let Some(horizons) = horizon_output::run_horizons(self.file, &self.sim)? {
+            let rates = self.steady_heating_rates();
+            if let Some(horizons) = horizon_output::run_horizons(self.file, &self.sim, &rates)? {
                 write_files(&out, &horizons.files()?)?;
                 self.sim.world.insert_resource(horizons);
             }
@@ -517,6 +518,24 @@ impl<'a> Run<'a> {
         let path = self.opts.out.join("summary.json");
         write_atomic(&path, json.as_bytes()).map_err(|e| io_error(&path, "write", e))?;
         Ok(summary)
+    }
+
+    /// The rate at which each tool's contacts heated it over its steady cut (W; 2D W per m),
+    /// where it has one and a thermal body.
+    fn steady_heating_rates(&self) -> Vec<Option<f64>> {
+        let forces = self.sim.world.resource::<ForceHistory>();
+        let temperatures = self.sim.world.get_resource::<TemperatureHistory>();
+        forces
+            .tools
+            .iter()
+            .zip(self.sim.tools())
+            .enumerate()
+            .map(|(k, (t, (_, _, load)))| {
+                let e = ToolForceSummary::of(t, &load, &self.steady_rule).engagement?;
+                let series = temperatures?.tools.get(k)?;
+                series.received_rate(e.steady_from_s?, e.steady_to_s?)
+            })
+            .collect()
     }
 
     fn summary(&self, status: RunStatus, seconds: f64) -> RunSummary {
