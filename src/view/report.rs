@@ -605,9 +605,13 @@ impl Run {
                 ("duty".into(), duty),
                 (
                     "heat input while engaged".into(),
-                    num(
-                        f("engaged_power_w"),
-                        if self.per_metre() { "W/m" } else { "W" },
+                    format!(
+                        "{} (the mean over the {})",
+                        num(
+                            f("engaged_power_w"),
+                            if self.per_metre() { "W/m" } else { "W" }
+                        ),
+                        h["input_averaged_over"].as_str().unwrap_or("cut")
                     ),
                 ),
                 ("peak after 60 s".into(), num(f("peak_at_60_s_c"), "°C")),
