@@ -165,7 +165,6 @@ fn the_duty_cycles_mean_input_is_the_engaged_fraction_of_the_power() {
         off_s: 0.7,
     };
     assert_close(duty.engaged_fraction(), 0.3, 1e-15, "the fraction");
-    assert!(duty.engaged_at(2.1) && !duty.engaged_at(2.5));
     let horizon = run_horizon(&body, &load, &setup(10.0, duty, 10.0, 20)).unwrap();
     let end = horizon.samples.last().unwrap()[0];
     assert_close(end, 10.0, 1e-9, "ten whole cycles");

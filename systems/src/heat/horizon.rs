@@ -35,14 +35,6 @@ impl Duty {
             Duty::Cycle { on_s, off_s } => on_s / (on_s + off_s),
         }
     }
-
-    /// Whether the tool is engaged at time `t` from the start of the horizon (s).
-    pub fn engaged_at(&self, t: f64) -> bool {
-        match *self {
-            Duty::Continuous => true,
-            Duty::Cycle { on_s, off_s } => t.rem_euclid(on_s + off_s) < on_s,
-        }
-    }
 }
 
 /// The heat a tool takes while engaged, node by node: the cut's mean.
