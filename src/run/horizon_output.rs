@@ -70,8 +70,8 @@ pub enum DutySpec {
 #[derive(Clone, Copy, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HolderSpec {
-    /// W/(m²·K); a dry metal press fit is of order 10³ (Incropera, Fundamentals of Heat and
-    /// Mass Transfer, Table 3.1: 400–10 000 for metal interfaces in vacuum).
+    /// W/(m²·K); a dry steel press fit is of order 10³ (Incropera, Fundamentals of Heat and
+    /// Mass Transfer, Table 3.1: about 400–10⁵ for metal interfaces in vacuum, steel low).
     #[serde(default = "press_fit")]
     pub coefficient_w_per_m2_k: NonNegative,
     /// °C; default the heat section's ambient.
