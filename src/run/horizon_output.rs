@@ -196,14 +196,19 @@ pub fn run_horizons(
             continue;
         };
         let (setup, mut load) = horizon_setup(spec, sim, tool, body, sim.clock().time - first);
-        let steady_rate = steady_rates.get(k).copied().flatten();
-        if let Some(rate) = steady_rate.filter(|r| *r > 0.0) {
-            load = load.scaled_to(rate);
-        }
-        let averaged_over = if steady_rate.is_some_and(|r| r > 0.0) {
-            "steady cut"
-        } else {
-            "cut from its first contact"
+        // The steady cut's rate sets the total where both it and the whole cut's are positive
+        // (the shares among the nodes are the whole cut's).
+        let steady_rate = steady_rates
+            .get(k)
+            .copied()
+            .flatten()
+            .filter(|&r| r > 0.0 && load.total_power_w() > 0.0);
+        let averaged_over = match steady_rate {
+            Some(rate) => {
+                load = load.scaled_to(rate);
+                "steady cut"
+            }
+            None => "cut from its first contact",
         };
         let started = std::time::Instant::now();
         let horizon = run_horizon(body, &load, &setup)
