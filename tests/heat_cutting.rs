@@ -65,7 +65,7 @@ fn a_small_cut_closes_its_energy_balance_and_heats_the_tool_at_its_tip() {
             "{scene}: hottest node {apex_distance} m from the apex"
         );
         let csv = std::fs::read_to_string(out.path().join("temperature_pick.csv")).unwrap();
-        assert!(csv.starts_with("t,peak_c,mean_c,contact_peak_c\n"));
+        assert!(csv.starts_with("t,peak_c,mean_c,contact_peak_c,received_j\n"));
         assert!(csv.lines().count() > 10);
         let png = std::fs::read(out.path().join("temperature_pick.png")).unwrap();
         assert_eq!(&png[1..4], b"PNG");
