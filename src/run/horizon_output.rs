@@ -385,7 +385,7 @@ fn hot_wear(
         return None;
     }
     let softening_factor = ratio / weight;
-    let (_, rate) = crate::run::wear_output::per_metre(sim, tool, wear.worn_volume);
+    let (_, rate) = crate::run::wear_summary::per_metre(sim, tool, wear.worn_volume);
     Some(HotWear {
         softening_factor,
         rate_at_cut_temperature_m3_per_m: rate,

@@ -10,6 +10,7 @@ pub mod output;
 pub mod steady_cut;
 pub mod vtk_output;
 pub mod wear_output;
+pub mod wear_summary;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -35,7 +36,8 @@ use crate::run::output::{
 };
 use crate::run::steady_cut::SteadyRule;
 use crate::run::vtk_output::{VtkFrame, VtkSeries};
-use crate::run::wear_output::{record_wear, worn_tool_files, WearHistory, WearSummary};
+use crate::run::wear_output::{record_wear, worn_tool_files, WearHistory};
+use crate::run::wear_summary::WearSummary;
 use crate::scene::energy_section::{energy_csv, EnergySummary};
 use crate::scene::fracture_section::FractureSummary;
 use crate::scene::setup::{ready, Ready};
