@@ -179,8 +179,17 @@ fn particles_vtk(sim: &Simulation, initial: &Clusters) -> Vtk {
     if let Some(thermal) = sim.world.get::<Thermal>(sim.assembly()) {
         point.push(scalars("temperature", thermal.temperature.clone()));
     }
-    let piece = UnstructuredGridPiece {
-        points: flat(p.position.iter().copied()).into(),
+    vtk(
+        "rockcut particles",
+        DataSet::inline(point_cloud(&p.position, point)),
+    )
+}
+
+/// Points as vertex cells carrying the attributes `point`.
+fn point_cloud(points: &[glam::DVec3], point: Vec<Attribute>) -> UnstructuredGridPiece {
+    let n = points.len();
+    UnstructuredGridPiece {
+        points: flat(points.iter().copied()).into(),
         cells: Cells {
             cell_verts: VertexNumbers::XML {
                 connectivity: (0..n as u64).collect(),
@@ -192,8 +201,7 @@ fn particles_vtk(sim: &Simulation, initial: &Clusters) -> Vtk {
             point,
             cell: Vec::new(),
         },
-    };
-    vtk("rockcut particles", DataSet::inline(piece))
+    }
 }
 
 /// Points (vertex cells) with one scalar per point, as VTU bytes: a tool's thermal nodes in
@@ -203,21 +211,7 @@ pub fn point_field_vtu(
     name: &str,
     values: Vec<f64>,
 ) -> Result<Vec<u8>, AppError> {
-    let n = points.len();
-    let piece = UnstructuredGridPiece {
-        points: flat(points.iter().copied()).into(),
-        cells: Cells {
-            cell_verts: VertexNumbers::XML {
-                connectivity: (0..n as u64).collect(),
-                offsets: (1..=n as u64).collect(),
-            },
-            types: vec![CellType::Vertex; n],
-        },
-        data: Attributes {
-            point: vec![scalars(name, values)],
-            cell: Vec::new(),
-        },
-    };
+    let piece = point_cloud(points, vec![scalars(name, values)]);
     let mut bytes = Vec::new();
     vtk("rockcut tool field", DataSet::inline(piece))
         .write_xml(&mut bytes)

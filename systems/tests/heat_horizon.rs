@@ -33,6 +33,13 @@ fn rectangle(lo: (f64, f64), hi: (f64, f64), spacing: f64, solid: ThermalSolid) 
     ToolThermal::build(&facets, spacing, solid, None, 20.0).unwrap()
 }
 
+/// The heat `body` holds above 20 °C at the temperatures `temperature` (J per m).
+fn stored_above_20(body: &ToolThermal, temperature: &[f64]) -> f64 {
+    let mut at = body.clone();
+    at.temperature = temperature.to_vec();
+    at.stored_above(20.0)
+}
+
 /// A holder that holds nothing.
 fn no_holder() -> Holder {
     Holder {
@@ -96,12 +103,7 @@ fn a_half_space_under_a_constant_flux_warms_as_the_closed_form() {
     );
     assert!(end[3] < at_face && at_face - end[3] < 0.05 * (at_face - 20.0));
     // Nothing leaves an insulated bar: what entered is stored.
-    let stored: f64 = horizon
-        .temperature
-        .iter()
-        .zip(&body.capacity)
-        .map(|(t, c)| c * (t - 20.0))
-        .sum();
+    let stored = stored_above_20(&body, &horizon.temperature);
     assert_close(stored, q * width * t, 1e-9, "stored = q·w·t");
     assert_close(horizon.heat_in_j, q * width * t, 1e-12, "heat in");
     assert!(horizon.heat_out_j.abs() < 1e-12);
@@ -170,12 +172,7 @@ fn the_duty_cycles_mean_input_is_the_engaged_fraction_of_the_power() {
     assert_close(end, 10.0, 1e-9, "ten whole cycles");
     assert_close(horizon.heat_in_j, 0.3 * power * end, 1e-12, "f·P·t");
     // What did not leave is stored.
-    let stored: f64 = horizon
-        .temperature
-        .iter()
-        .zip(&body.capacity)
-        .map(|(t, c)| c * (t - 20.0))
-        .sum();
+    let stored = stored_above_20(&body, &horizon.temperature);
     assert_close(
         stored,
         horizon.heat_in_j - horizon.heat_out_j,

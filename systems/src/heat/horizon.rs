@@ -259,7 +259,7 @@ pub fn run_horizon(
         })
         .collect::<Result<_, _>>()?;
     let heated: Vec<usize> = (0..n).filter(|&k| load.power_w[k] > 0.0).collect();
-    let mut state = State::new(body, &heated);
+    let mut state = State::new(body, &heated, load.total_power_w());
     let cycle_s: f64 = phases.iter().map(|p| p.0).sum();
     let mut cycle_ends: Vec<(Vec<f64>, f64)> = Vec::new();
     let mut steady_at_s = None;
@@ -374,12 +374,14 @@ struct State<'a> {
     engaged_time: f64,
     capacity_total: f64,
     capacity: &'a [f64],
+    /// The load's total power (W).
+    engaged_power_w: f64,
     heat_in_j: f64,
     heat_out_j: f64,
 }
 
 impl<'a> State<'a> {
-    fn new(body: &'a ToolThermal, heated: &'a [usize]) -> Self {
+    fn new(body: &'a ToolThermal, heated: &'a [usize], engaged_power_w: f64) -> Self {
         let mut state = Self {
             t: 0.0,
             temperature: body.temperature.clone(),
@@ -390,6 +392,7 @@ impl<'a> State<'a> {
             engaged_time: 0.0,
             capacity_total: body.capacity.iter().sum(),
             capacity: &body.capacity,
+            engaged_power_w,
             heat_in_j: 0.0,
             heat_out_j: 0.0,
         };
@@ -433,7 +436,7 @@ impl<'a> State<'a> {
             }
         }
         if step.engaged {
-            self.heat_in_j += load.total_power_w() * step.dt;
+            self.heat_in_j += self.engaged_power_w * step.dt;
             for (sum, t) in self.engaged_sum.iter_mut().zip(&self.temperature) {
                 *sum += t * step.dt;
             }
