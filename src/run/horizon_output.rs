@@ -20,7 +20,7 @@ use rockcut_systems::Simulation;
 
 use crate::error::AppError;
 use crate::run::vtk_output::point_field_vtu;
-use crate::scene::{NonNegative, Positive, SceneFile, UnitFraction};
+use crate::scene::{NonNegative, Positive, Scene, SceneFile, UnitFraction};
 use crate::view::plot::{LinePlot, Series};
 use crate::view::rerun_log::colormap;
 
@@ -195,7 +195,8 @@ pub fn run_horizons(
         let Some(first) = body.received.first_contact_s else {
             continue;
         };
-        let (setup, mut load) = horizon_setup(spec, sim, tool, body, sim.clock().time - first);
+        let engaged_s = sim.clock().time - first;
+        let (setup, mut load) = horizon_setup((&file.scene, spec), sim, tool, body, engaged_s);
         // The steady cut's rate sets the total where both it and the whole cut's are positive
         // (the shares among the nodes are the whole cut's).
         let steady_rate = steady_rates
@@ -235,7 +236,7 @@ pub fn run_horizons(
 /// What the horizon of `tool` (its thermal body `body`, engaged for `engaged_s` of the cut)
 /// runs: its setup from the scene's `spec` and the heat section, and its load while engaged.
 fn horizon_setup(
-    spec: &HorizonSpec,
+    (scene, spec): (&Scene, &HorizonSpec),
     sim: &Simulation,
     tool: &Tool,
     body: &ToolThermal,
@@ -261,7 +262,7 @@ fn horizon_setup(
     };
     let setup = HorizonSetup {
         duration_s: spec.duration_s.0,
-        duty: duty_of(spec.duty, sim, tool, spins),
+        duty: duty_of(spec.duty, scene, tool, spins),
         convection_w_per_m2_k: params.tool_convection,
         ambient_c: params.ambient_c,
         rock_c: params.initial_c,
@@ -282,7 +283,7 @@ fn spins_about_origin(tool: &Tool) -> bool {
 }
 
 /// The duty a tool cuts in (see [`DutySpec::Auto`]).
-fn duty_of(spec: DutySpec, sim: &Simulation, tool: &Tool, spins: bool) -> Duty {
+fn duty_of(spec: DutySpec, scene: &Scene, tool: &Tool, spins: bool) -> Duty {
     match spec {
         DutySpec::Continuous => Duty::Continuous,
         DutySpec::Cycle { on_s, off_s } => Duty::Cycle {
@@ -291,7 +292,7 @@ fn duty_of(spec: DutySpec, sim: &Simulation, tool: &Tool, spins: bool) -> Duty {
         },
         DutySpec::Auto if spins => Duty::Continuous,
         DutySpec::Auto => {
-            let (lo, hi) = rock_box(sim);
+            let (lo, hi) = rock_box(scene);
             if tool.motion.omega != 0.0 {
                 let period = std::f64::consts::TAU / tool.motion.omega.abs();
                 let fraction = engaged_fraction_of_turn(tool, lo, hi);
@@ -313,11 +314,12 @@ fn duty_of(spec: DutySpec, sim: &Simulation, tool: &Tool, spins: bool) -> Duty {
 }
 
 /// The particles' bounding box at the start of the horizon (the block's).
-fn rock_box(sim: &Simulation) -> (DVec3, DVec3) {
-    let p = sim.particles();
-    p.position.iter().fold(
+/// The box of the rock as the scene lays it out, its specimens' bounds: the rock a cutterhead
+/// meets turn after turn (the particles' box at the end would hold the fragments a cut threw).
+fn rock_box(scene: &Scene) -> (DVec3, DVec3) {
+    scene.specimens.iter().map(|s| s.shape.0.bounds()).fold(
         (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)),
-        |(lo, hi), &x| (lo.min(x), hi.max(x)),
+        |(lo, hi), (a, b)| (lo.min(a), hi.max(b)),
     )
 }
 

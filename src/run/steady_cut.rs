@@ -116,6 +116,9 @@ pub struct ForceStats {
     /// The largest value of the force low-passed at the cut-off (second-order Butterworth run
     /// forwards and backwards, so without phase shift).
     pub lowpass_peak_n: f64,
+    /// The force's chip cycles: how many times the low-passed force climbs above its 75th
+    /// percentile over the steady cut and then falls below its 25th (see [`chip_cycles`]).
+    pub chip_cycles: usize,
 }
 
 impl ForceStats {
@@ -133,9 +136,56 @@ impl ForceStats {
             p50_n: percentile(&mut sorted, 50.0),
             p95_n: percentile(&mut sorted, 95.0),
             peak_n: part.iter().copied().fold(f64::MIN, f64::max),
-            lowpass_peak_n: lowpassed[range].iter().copied().fold(f64::MIN, f64::max),
+            lowpass_peak_n: lowpassed[range.clone()]
+                .iter()
+                .copied()
+                .fold(f64::MIN, f64::max),
+            chip_cycles: chip_cycles(&lowpassed[range]),
         }
     }
+}
+
+/// The cycles of a cutting force: a chip loads the tool until it breaks away and the force drops.
+/// About the force's trend (its least-squares line: a pick on an arc cuts deeper as it goes),
+/// one cycle is a climb above the upper quartile followed by a fall below the lower quartile;
+/// the gap between the quartiles keeps the particles' chatter from counting.
+pub fn chip_cycles(force: &[f64]) -> usize {
+    let swing = detrended(force);
+    let mut sorted = swing.clone();
+    let (low, high) = (percentile(&mut sorted, 25.0), percentile(&mut sorted, 75.0));
+    let (mut cycles, mut loaded) = (0, false);
+    for &f in &swing {
+        if f > high {
+            loaded = true;
+        } else if f < low && loaded {
+            loaded = false;
+            cycles += 1;
+        }
+    }
+    cycles
+}
+
+/// `values` less their least-squares line over the sample index.
+fn detrended(values: &[f64]) -> Vec<f64> {
+    let n = values.len() as f64;
+    let mean_i = (n - 1.0) / 2.0;
+    let mean_v = values.iter().sum::<f64>() / n;
+    let (mut covariance, mut variance) = (0.0, 0.0);
+    for (i, v) in values.iter().enumerate() {
+        let di = i as f64 - mean_i;
+        covariance += di * (v - mean_v);
+        variance += di * di;
+    }
+    let slope = if variance > 0.0 {
+        covariance / variance
+    } else {
+        0.0
+    };
+    values
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v - mean_v - slope * (i as f64 - mean_i))
+        .collect()
 }
 
 /// The `p`-th percentile of `values` (linear between order statistics); sorts them.
@@ -193,6 +243,25 @@ mod tests {
         assert_eq!(percentile(&mut v, 50.0), 3.0);
         assert_eq!(percentile(&mut v, 100.0), 5.0);
         assert!((percentile(&mut v, 95.0) - 4.8).abs() < 1e-12);
+    }
+
+    /// A sawtooth of n teeth (a chip loads the tool, then breaks away), each tooth's fall seen,
+    /// with chatter of a tenth of its height counts n cycles: the chatter near either quartile
+    /// does not count twice.
+    #[test]
+    fn chip_cycles_count_the_teeth_of_a_sawtooth() {
+        let (teeth, per_tooth) = (7, 400);
+        let sawtooth: Vec<f64> = (0..teeth * per_tooth + per_tooth / 10)
+            .map(|i| (i % per_tooth) as f64 / per_tooth as f64 + 0.1 * (i as f64 * 2.3).sin())
+            .collect();
+        assert_eq!(chip_cycles(&sawtooth), teeth);
+        // On a rising trend (a pick cutting deeper along its arc) as steep as the teeth
+        // themselves, the count stays.
+        let ramp = sawtooth.len() as f64;
+        let deepening: Vec<f64> = (sawtooth.iter().enumerate())
+            .map(|(i, f)| f + teeth as f64 * i as f64 / ramp)
+            .collect();
+        assert_eq!(chip_cycles(&deepening), teeth);
     }
 
     /// A sine well below the cut-off passes unchanged; one well above it is removed (the

@@ -190,6 +190,17 @@ fn mean_with_error(mean: f64, error: f64, unit: &str) -> String {
     }
 }
 
+/// A force's chip cycles over the steady cut and the travel per cycle, e.g. "7 (6.1 mm)".
+fn chip_cycles(cycles: f64, steady_travel_m: Option<f64>) -> String {
+    match steady_travel_m {
+        Some(travel) if cycles >= 1.0 => {
+            format!("{cycles:.0} ({})", num(travel / cycles * 1e3, "mm"))
+        }
+        _ if cycles.is_finite() => format!("{cycles:.0}"),
+        _ => "–".into(),
+    }
+}
+
 fn figure(svg: String, caption: &str) -> String {
     format!("<figure>{svg}<figcaption>{caption}</figcaption></figure>\n")
 }
@@ -481,9 +492,12 @@ impl Run {
             format!("<th>steady mean × {}</th>", num(w * 1e3, "mm"))
         });
         let mut html = format!(
-            "<table><tr><th>tool {}</th><th>steady mean</th><th>std</th><th>95th percentile</th><th>low-passed peak</th><th>peak of the run</th>{over_width}<th>reference</th></tr>\n",
+            "<table><tr><th>tool {}</th><th>steady mean</th><th>std</th><th>95th percentile</th><th>low-passed peak</th><th>chip cycles (length)</th><th>peak of the run</th>{over_width}<th>reference</th></tr>\n",
             escape(tool["name"].as_str().unwrap_or("tool"))
         );
+        let steady_travel = tool
+            .pointer("/engagement/steady_travel_m")
+            .and_then(Value::as_f64);
         for c in tool["components"].as_array().into_iter().flatten() {
             let component = c["component"].as_str().unwrap_or("");
             let get = |k: &str| c.pointer(k).and_then(Value::as_f64).unwrap_or(f64::NAN);
@@ -497,18 +511,19 @@ impl Run {
             });
             let _ = writeln!(
                 html,
-                "<tr><th>{component}</th><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>{times_width}<td>{reference}</td></tr>",
+                "<tr><th>{component}</th><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>{times_width}<td>{reference}</td></tr>",
                 mean_with_error(get("/steady/mean_n"), get("/steady/mean_standard_error_n"), unit),
                 num(get("/steady/std_n"), unit),
                 num(get("/steady/p95_n"), unit),
                 num(get("/steady/lowpass_peak_n"), unit),
+                chip_cycles(get("/steady/chip_cycles"), steady_travel),
                 num(get("/run_peak_n"), unit)
             );
         }
         let work_unit = if self.per_metre() { "J/m" } else { "J" };
         let _ = writeln!(
             html,
-            "<tr><th>work</th><td colspan=\"7\">{}</td></tr></table>",
+            "<tr><th>work</th><td colspan=\"8\">{}</td></tr></table>",
             num(tool["work_j"].as_f64().unwrap_or(f64::NAN), work_unit)
         );
         html.push_str(&steady_caption(&tool["engagement"]));

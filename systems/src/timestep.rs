@@ -7,10 +7,17 @@ use crate::tools::{Tool, ToolFacets};
 /// A bound on the stable time step of the central-difference scheme.
 ///
 /// Each particle i is taken to touch Z neighbours (Z = 6 in 2D, 12 in 3D, the most a dense
-/// packing of equal particles has), each through a spring of the stiffest kind it can meet,
-/// k_i = max(kn, kt·(1 + m r²/I)) over its material and every wall law (the tangential term
-/// includes the rotation the spring drives). Gershgorin's theorem bounds the highest
-/// eigenfrequency by ω² ≤ 2·Z·k_i/m_i, so Δt_crit = 2/ω = min_i √(2·m_i / (Z·k_i)).
+/// packing of equal particles has). A spring of stiffness k between two free particles enters
+/// the row of i in the stiffness matrix twice (on the diagonal and off it), one to a wall or a
+/// tool only once: the wall's motion is prescribed. Each spring is of the stiffest kind it can
+/// be, k = max(kn, kt·(1 + m r²/I)) (the tangential term includes the rotation the spring
+/// drives). Gershgorin's theorem then bounds the highest eigenfrequency by
+///
+///   ω_i² ≤ (2·(Z − n)·k_rock + Σ_walls touched k_wall) / m_i,
+///
+/// worst over which walls the particle touches (each at most once: one contact per wall or tool,
+/// and at most Z in all), and Δt_crit = 2/ω = min_i 2/ω_i. A wall stiffer than two rock springs
+/// raises the bound by k_wall − 2·k_rock; a softer one cannot raise it.
 pub fn critical_time_step(
     dim: Dimension,
     particles: &Particles,
@@ -22,14 +29,17 @@ pub fn critical_time_step(
         .map(|i| {
             let (m, r, inertia) = (particles.mass[i], particles.radius[i], particles.inertia[i]);
             let rotation = 1.0 + m * r * r / inertia;
+            let stiffest = |kn: f64, kt: f64| kn.max(kt * rotation);
             let mat = &materials.list[particles.material[i] as usize];
-            let k = wall_laws
+            let rock = stiffest(mat.kn, mat.kt);
+            let mut excess: Vec<f64> = wall_laws
                 .iter()
-                .map(|w| (w.kn, w.kt))
-                .chain(std::iter::once((mat.kn, mat.kt)))
-                .map(|(kn, kt)| kn.max(kt * rotation))
-                .fold(0.0, f64::max);
-            (2.0 * m / (z * k)).sqrt()
+                .map(|w| stiffest(w.kn, w.kt) - 2.0 * rock)
+                .filter(|&e| e > 0.0)
+                .collect();
+            excess.sort_by(|a, b| b.total_cmp(a));
+            let walls: f64 = excess.iter().take(z as usize).sum();
+            (4.0 * m / (2.0 * z * rock + walls)).sqrt()
         })
         .fold(f64::INFINITY, f64::min)
 }
