@@ -175,11 +175,12 @@ fn tool_wear(sim: &rockcut_systems::Simulation) -> (&ToolWear, &ToolFacets) {
 
 #[test]
 fn a_3d_pick_worn_through_a_whole_cut_keeps_a_sound_mesh() {
-    // small_pick_3d with a copper pick worn a thousand times faster than real: its 1 mm tip
-    // recedes by about a fifth of its radius in the 1 ms cut (0.22 mm measured).
+    // small_pick_3d with a copper pick worn 1 500 times faster than real: its 1 mm tip recedes
+    // by about a fifth of its radius in the 1 ms cut (0.24 mm measured; at 1 000 times it was
+    // 0.22 mm under the old step set by the tool, 0.15 mm under today's set by the rock).
     let text = include_str!("scenes/small_pick_3d.ron");
     let end = text.rfind(')').unwrap();
-    let wear = "    wear: (acceleration: 1.0e3, resolution_m: 0.5e-3,\n        tools: { \"pick\": (material: \"../../scenes/materials/tools/copper.ron\") }),\n";
+    let wear = "    wear: (acceleration: 1.5e3, resolution_m: 0.5e-3,\n        tools: { \"pick\": (material: \"../../scenes/materials/tools/copper.ron\") }),\n";
     let text = format!("{}{wear})\n", &text[..end]);
     let file = SceneFile::parse(Path::new("tests/scenes/small_pick_3d.ron"), text).unwrap();
     let mut ready = ready(&file).unwrap();
