@@ -13,6 +13,7 @@ use rockcut_systems::heat::horizon::{
     run_horizon, Duty, EngagedLoad, Holder, HolderAt, Horizon, HorizonSetup, MAX_CYCLES,
 };
 use rockcut_systems::heat::{HeatParameters, ToolThermal};
+use rockcut_systems::params::Dimension;
 use rockcut_systems::tool_geometry::ToolSurface;
 use rockcut_systems::tools::{Tool, ToolFacets, ToolOrder};
 use rockcut_systems::wear::ToolWear;
@@ -196,7 +197,7 @@ pub fn run_horizons(
             continue;
         };
         let engaged_s = sim.clock().time - first;
-        let (setup, mut load) = horizon_setup((&file.scene, spec), sim, tool, body, engaged_s);
+        let (setup, mut load) = horizon_setup(&file.scene, spec, sim, tool, body, engaged_s);
         // The steady cut's rate sets the total where both it and the whole cut's are positive
         // (the shares among the nodes are the whole cut's).
         let steady_rate = steady_rates
@@ -236,7 +237,8 @@ pub fn run_horizons(
 /// What the horizon of `tool` (its thermal body `body`, engaged for `engaged_s` of the cut)
 /// runs: its setup from the scene's `spec` and the heat section, and its load while engaged.
 fn horizon_setup(
-    (scene, spec): (&Scene, &HorizonSpec),
+    scene: &Scene,
+    spec: &HorizonSpec,
     sim: &Simulation,
     tool: &Tool,
     body: &ToolThermal,
@@ -295,7 +297,7 @@ fn duty_of(spec: DutySpec, scene: &Scene, tool: &Tool, spins: bool) -> Duty {
             let (lo, hi) = rock_box(scene);
             if tool.motion.omega != 0.0 {
                 let period = std::f64::consts::TAU / tool.motion.omega.abs();
-                let fraction = engaged_fraction_of_turn(tool, lo, hi);
+                let fraction = engaged_fraction_of_turn(tool, scene.dimension, lo, hi);
                 Duty::Cycle {
                     on_s: fraction * period,
                     off_s: (1.0 - fraction) * period,
@@ -313,7 +315,6 @@ fn duty_of(spec: DutySpec, scene: &Scene, tool: &Tool, spins: bool) -> Duty {
     }
 }
 
-/// The particles' bounding box at the start of the horizon (the block's).
 /// The box of the rock as the scene lays it out, its specimens' bounds: the rock a cutterhead
 /// meets turn after turn (the particles' box at the end would hold the fragments a cut threw).
 fn rock_box(scene: &Scene) -> (DVec3, DVec3) {
@@ -325,14 +326,13 @@ fn rock_box(scene: &Scene) -> (DVec3, DVec3) {
 
 /// The part of a turn about the cutterhead's axis in which the tool's body origin (a pick's
 /// apex) lies inside the box [lo, hi], from the pose at the start (sampled at 3 600 angles).
-fn engaged_fraction_of_turn(tool: &Tool, lo: DVec3, hi: DVec3) -> f64 {
+fn engaged_fraction_of_turn(tool: &Tool, dim: Dimension, lo: DVec3, hi: DVec3) -> f64 {
     let (centre, axis, apex) = (
         tool.motion.center,
         tool.motion.axis.normalize(),
         tool.origin,
     );
-    let d = if lo.z == hi.z { 2 } else { 3 };
-    let inside = |x: DVec3| (0..d).all(|k| x[k] >= lo[k] && x[k] <= hi[k]);
+    let inside = |x: DVec3| (0..dim.spatial_dims()).all(|k| x[k] >= lo[k] && x[k] <= hi[k]);
     let samples = 3600;
     let engaged = (0..samples)
         .filter(|&k| {
@@ -562,7 +562,7 @@ mod tests {
         let apex = centre + DVec3::new(-0.11, -(radius * radius - 0.11 * 0.11f64).sqrt(), 0.0);
         let tool = Tool::new("pick", law, motion, apex, glam::DQuat::IDENTITY);
         let (lo, hi) = (DVec3::new(-1.0, -0.5, 0.0), DVec3::new(1.0, 0.0, 0.0));
-        let fraction = engaged_fraction_of_turn(&tool, lo, hi);
+        let fraction = engaged_fraction_of_turn(&tool, Dimension::D2, lo, hi);
         let exact = 2.0 * ((radius - depth) / radius).acos() / std::f64::consts::TAU;
         assert!(
             (fraction - exact).abs() < 1.0 / 3600.0 + 1e-12,
