@@ -114,6 +114,33 @@ fn level(label: &str, y: f64, (x0, x1): (f64, f64), color: [u8; 3]) -> Series {
     series(label, vec![(x0, y), (x1, y)], color)
 }
 
+/// A tool's force components over time as the summary names them (a pick's cutting, normal and
+/// side force; a disc's normal, rolling and side force), in kN or kN/m against ms, and the steady
+/// means of the first two as level lines over the steady cut.
+fn tool_frame_lines(tool: &Value, c: &Columns) -> Vec<Series> {
+    let colors = [BLUE, RED, GREEN];
+    let components = tool["components"].as_array().cloned().unwrap_or_default();
+    let names: Vec<&str> = components
+        .iter()
+        .filter_map(|c| c["component"].as_str())
+        .collect();
+    let mut lines: Vec<Series> = names
+        .iter()
+        .zip(colors)
+        .map(|(name, color)| series(name, c.points("t", name, (1e3, 1e-3)), color))
+        .collect();
+    let at = |k: &str| tool["engagement"][k].as_f64();
+    if let (Some(from), Some(to)) = (at("steady_from_s"), at("steady_to_s")) {
+        for ((component, name), color) in components.iter().zip(&names).zip(colors).take(2) {
+            if let Some(mean) = component["steady"]["mean_n"].as_f64() {
+                let label = format!("steady mean {name}");
+                lines.push(level(&label, mean * 1e-3, (from * 1e3, to * 1e3), color));
+            }
+        }
+    }
+    lines
+}
+
 fn time_span(points: &[(f64, f64)]) -> (f64, f64) {
     let x1 = points.iter().map(|p| p.0).fold(0.0, f64::max);
     (0.0, x1)
@@ -290,12 +317,14 @@ impl Run {
             body.push_str("<p class=\"warn\">This run was interrupted: the figures cover the steps done.</p>\n");
         }
         if let Some(source) = s["reference"]["source"].as_str() {
-            let note = s["reference"]["note"].as_str().unwrap_or("");
+            let note = match s["reference"]["note"].as_str() {
+                Some(note) => format!(". {}", escape(note)),
+                None => String::new(),
+            };
             let _ = writeln!(
                 body,
-                "<p>Reference values (dashed grey in the plots): {} {}</p>",
-                escape(source),
-                escape(note)
+                "<p>Reference values (dashed grey in the plots): {}{note}</p>",
+                escape(source)
             );
         }
         body.push_str(&self.facts());
@@ -382,22 +411,8 @@ impl Run {
             html.push_str(&self.force_table(&tool, &refs));
             if let Some(c) = Columns::read(&self.dir.join(format!("forces_{name}_tool_frame.csv")))
             {
-                let mut lines = vec![
-                    series("cutting", c.points("t", "cutting", (1e3, 1e-3)), BLUE),
-                    series("normal", c.points("t", "normal", (1e3, 1e-3)), RED),
-                    series("side", c.points("t", "side", (1e3, 1e-3)), GREEN),
-                ];
-                let span = time_span(&lines[0].points);
-                let at = |k: &str| tool["engagement"][k].as_f64();
-                let steady_mean = |c: usize| tool["components"][c]["steady"]["mean_n"].as_f64();
-                if let (Some(from), Some(to)) = (at("steady_from_s"), at("steady_to_s")) {
-                    for (c, label, color) in [(0, "cutting", BLUE), (1, "normal", RED)] {
-                        if let Some(mean) = steady_mean(c) {
-                            let label = format!("steady mean {label}");
-                            lines.push(level(&label, mean * 1e-3, (from * 1e3, to * 1e3), color));
-                        }
-                    }
-                }
+                let mut lines = tool_frame_lines(&tool, &c);
+                let span = lines.first().map_or((0.0, 0.0), |l| time_span(&l.points));
                 for (component, value) in refs {
                     if let Some(v) = value.and_then(|v| self.on_run_scale(v)) {
                         lines.push(level(
@@ -416,7 +431,7 @@ impl Run {
                 };
                 html.push_str(&figure(
                     plot.svg(),
-                    "Force of the rock on the tool along its cutting direction (the motion), normal to it (thrust) and sideways; the level lines span the steady cut at its mean; grey: the reference values.",
+                    "Force of the rock on the tool in the tool's frame, by the components of the table (a pick's cutting force along its motion, normal and side; a disc's normal, rolling and side force); the level lines span the steady cut at the means of the first two; grey: the reference values.",
                 ));
             }
             if let Some(c) = Columns::read(&self.dir.join(format!("forces_{name}.csv"))) {

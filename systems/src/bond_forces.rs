@@ -1,10 +1,14 @@
 //! The bond system of the PairForces stage: every bond's law for one step — eq (2)'s elastic
 //! brittle one, or the softening one of [`crate::softening`] where that plugin gives the bond a
-//! fracture energy — and, for a bond that broke, the frictional contact it became.
+//! fracture energy — then, where [`crate::bond_moments`] gives the bonds moments, an intact
+//! bond's moment step, and for a bond that broke, the frictional contact it became.
 
 use bevy_ecs::prelude::*;
+use rayon::iter::Either;
 use rayon::prelude::*;
 
+use crate::bond_lanes::bond_law_four;
+use crate::bond_moments::{BondMoment, BondMoments, MomentChunk};
 use crate::bonds::{bond_law, contact_strain_energy, Bond, BondLaw, Bonds};
 use crate::contacts::{contact_event_energy, frictional_contact};
 use crate::dim::Dim;
@@ -24,14 +28,14 @@ struct BondStep<'a> {
 
 impl BondStep<'_> {
     /// One bond's step: an intact bond's law (softening when `softening` is given and softens,
-    /// eq (2)'s otherwise), then for a broken one the frictional contact it became.
+    /// eq (2)'s otherwise) and its `moment`'s step when it has one, then for a broken one the
+    /// frictional contact it became. Returns 1 when the moments broke it in this step, else 0.
     fn run<D: Dim>(
         &self,
-        bond: &mut Bond,
-        f: &mut PairForce,
-        record: &mut ContactRecord,
+        (bond, f, record): (&mut Bond, &mut PairForce, &mut ContactRecord),
         softening: Option<&mut SofteningBond>,
-    ) {
+        moment: Option<BondMoment<'_>>,
+    ) -> u64 {
         let (p, dt) = (self.p, self.dt);
         let (i, j) = (bond.i as usize, bond.j as usize);
         let kin = D::kinematics(p, i, j);
@@ -56,7 +60,10 @@ impl BondStep<'_> {
                 if dashpot != Dashpot::default() {
                     record.dashpot_force = out.dashpot_force;
                 }
-                return;
+                return match moment {
+                    Some(m) => m.after_force_law::<D>(p, (bond, law), record, self.materials, dt),
+                    None => false,
+                } as u64;
             }
             broke_releasing = Some(out.released_energy);
         }
@@ -82,18 +89,64 @@ impl BondStep<'_> {
             }
         }
         *record = out_record.following(record, dt);
+        if let Some(m) = moment {
+            m.release(record);
+        }
+        0
+    }
+
+    /// Up to four bonds of laws without dashpots and without softening: eq (2)'s law in SIMD
+    /// lanes ([`crate::bond_lanes`]) for those that hold, then their `moments`' step when they
+    /// have moments, and [`BondStep::run`] for the others (the same results as `run` on each).
+    /// Returns how many of them the moments broke.
+    fn run_four<D: Dim>(
+        &self,
+        (bonds, forces, records): (&mut [Bond], &mut [PairForce], &mut [ContactRecord]),
+        mut moments: Option<MomentChunk<'_>>,
+    ) -> u64 {
+        let lanes = <&[Bond; 4]>::try_from(&*bonds)
+            .ok()
+            .map(|four| bond_law_four::<D>(self.p, four, self.laws, self.dt));
+        let mut broken_by_moment = 0;
+        for (k, ((bond, f), record)) in bonds.iter_mut().zip(forces).zip(records).enumerate() {
+            let moment = moments.as_mut().map(|m| m.bond(k));
+            match &lanes {
+                Some(out) if out.holds[k] => {
+                    (bond.shear, *f) = (out.shear[k], out.force[k]);
+                    if let Some(m) = moment {
+                        let law = &self.laws[bond.law as usize];
+                        let broke = m.after_force_law::<D>(
+                            self.p,
+                            (bond, law),
+                            record,
+                            self.materials,
+                            self.dt,
+                        );
+                        broken_by_moment += broke as u64;
+                    }
+                }
+                _ => broken_by_moment += self.run::<D>((bond, f, record), None, moment),
+            }
+        }
+        broken_by_moment
     }
 }
 
-/// PairForces stage: bond forces, softening and breaking, and frictional contact of the pairs
-/// already broken (applied to the particles by [`crate::interaction::apply_pair_forces`]).
+/// PairForces stage: bond forces and moments, softening and breaking, and frictional contact of
+/// the pairs already broken (applied to the particles by
+/// [`crate::interaction::apply_pair_forces`]).
 pub fn bond_forces<D: Dim>(
     clock: Res<SimClock>,
     damping: Res<Damping>,
     materials: Res<Materials>,
-    mut assembly: Query<(&Particles, &mut Bonds, Option<&mut BondSoftening>)>,
+    mut assembly: Query<(
+        &Particles,
+        &mut Bonds,
+        Option<&mut BondSoftening>,
+        Option<&mut BondMoments>,
+    )>,
 ) {
-    for (p, mut bonds, softening) in &mut assembly {
+    for (p, mut bonds, mut softening, mut moments) in &mut assembly {
         let Bonds {
             laws,
             list,
@@ -108,20 +161,59 @@ pub fn bond_forces<D: Dim>(
             materials: &materials,
             dt: clock.dt,
         };
-        let pairs = list
+        if softening.is_none() && no_dashpots(&damping, laws) {
+            let chunks = list
+                .par_chunks_mut(4)
+                .zip(forces.par_chunks_mut(4))
+                .zip(records.par_chunks_mut(4));
+            let n = chunks.len();
+            let broken_by_moment: u64 = chunks
+                .zip(optional(moments.as_mut().map(|m| m.per_chunk(4)), n))
+                .with_min_len(64)
+                .map(|(((bonds, f), records), moments)| {
+                    step.run_four::<D>((bonds, f, records), moments)
+                })
+                .sum();
+            if let Some(m) = moments.as_mut() {
+                m.broken_by_moment += broken_by_moment;
+            }
+            continue;
+        }
+        let n = list.len();
+        let softening = optional(softening.as_mut().map(|s| s.bonds.par_iter_mut()), n);
+        let per_bond_moments = optional(moments.as_mut().map(|m| m.per_bond()), n);
+        let broken_by_moment: u64 = list
             .par_iter_mut()
             .zip(forces.par_iter_mut())
-            .zip(records.par_iter_mut());
-        match softening {
-            None => pairs
-                .with_min_len(256)
-                .for_each(|((bond, f), record)| step.run::<D>(bond, f, record, None)),
-            Some(mut softening) => pairs
-                .zip(softening.bonds.par_iter_mut())
-                .with_min_len(256)
-                .for_each(|(((bond, f), record), state)| {
-                    step.run::<D>(bond, f, record, Some(state))
-                }),
+            .zip(records.par_iter_mut())
+            .zip(softening)
+            .zip(per_bond_moments)
+            .with_min_len(256)
+            .map(|((((bond, f), record), state), moment)| {
+                step.run::<D>((bond, f, record), state, moment)
+            })
+            .sum();
+        if let Some(m) = moments.as_mut() {
+            m.broken_by_moment += broken_by_moment;
         }
+    }
+}
+
+/// Whether no bond law has dashpots under `damping` (local or no damping, no damping ratios).
+fn no_dashpots(damping: &Damping, laws: &[BondLaw]) -> bool {
+    laws.iter().all(|law| {
+        Dashpot::of(damping, law.damping_ratio, law.kn, law.kt, || 0.0) == Dashpot::default()
+    })
+}
+
+/// A plugin's per-bond state as `Some` of each bond's, or `None` for each of the `n` bonds when
+/// the plugin is off (rayon drives each case as its own monomorphised loop).
+fn optional<I: IndexedParallelIterator>(
+    state: Option<I>,
+    n: usize,
+) -> impl IndexedParallelIterator<Item = Option<I::Item>> {
+    match state {
+        Some(state) => Either::Left(state.map(Some)),
+        None => Either::Right((0..n).into_par_iter().map(|_| None)),
     }
 }

@@ -22,22 +22,25 @@
 //! between two materials takes the means of theirs). A bond broken by either criterion becomes the frictional
 //! contact of the paper; contacts that were never bonded carry no moment.
 //!
-//! The system runs in the PairForces stage after the pair forces are summed: it adds the bond
-//! moments to the particles' torques and breaks the bonds whose combined stresses exceed their
-//! strength (a bond broken here has carried its force of this step, as eq (2)'s would have done
-//! had it broken a step later).
+//! The moments ride on the bond pass ([`crate::bond_forces`]): right after an intact bond's force
+//! law, with its particles' state still in cache, [`BondMoment::after_force_law`] turns the bond,
+//! computes its moment and breaks it when the combined stresses exceed its strength (a bond
+//! broken here has carried its force of this step, as eq (2)'s would have done had it broken a
+//! step later); the pair-force gather ([`crate::interaction::apply_pair_forces`]) adds the
+//! moments to the particles' torques. One pass over the bonds instead of two: the plugin only
+//! gives the assembly its [`BondMoments`].
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::bonds::{contact_strain_energy, Bond, BondLaw, Bonds};
-use crate::dim::{Dim, Planar, Spatial};
-use crate::interaction::apply_pair_forces;
-use crate::params::Dimension;
+use crate::dim::Dim;
+use crate::interaction::ContactRecord;
+use crate::params::{Dimension, Materials};
 use crate::particles::Particles;
 use crate::plugin::Physics;
-use crate::{Simulation, Stage};
+use crate::Simulation;
 
 /// The section of one bond: its stiffnesses against relative rotation and the factors that turn
 /// its moments into the force-like terms of the strength criteria.
@@ -118,10 +121,6 @@ impl Physics for BondMomentPhysics {
         let assembly = sim.assembly();
         sim.world.entity_mut(assembly).insert(moments);
         sim.save_component::<BondMoments>();
-        match dim {
-            Dimension::D2 => add_system::<Planar>(&mut sim.schedule),
-            Dimension::D3 => add_system::<Spatial>(&mut sim.schedule),
-        }
     }
 }
 
@@ -167,14 +166,6 @@ impl BondMomentPhysics {
             broken_by_moment: 0,
         }
     }
-}
-
-fn add_system<D: Dim>(schedule: &mut Schedule) {
-    schedule.add_systems(
-        bond_moment_forces::<D>
-            .after(apply_pair_forces)
-            .in_set(Stage::PairForces),
-    );
 }
 
 /// What one step does to one bond: its new rotation state, its moment on i, whether it holds.
@@ -255,84 +246,110 @@ fn moment_step<D: Dim>(
     }
 }
 
-/// PairForces stage, after the pair forces are summed: each intact bond's moment, added to its
-/// particles' torques, and the bonds the combined criterion breaks.
-pub fn bond_moment_forces<D: Dim>(
-    clock: Res<crate::params::SimClock>,
-    materials: Res<crate::params::Materials>,
-    mut assembly: Query<(&mut Particles, &mut Bonds, &mut BondMoments)>,
-) {
-    let dt = clock.dt;
-    for (mut particles, mut bonds, mut moments) in &mut assembly {
-        let p = &*particles;
-        let Bonds {
-            laws,
-            list,
-            records,
-            ..
-        } = &mut *bonds;
-        let BondMoments {
-            sections,
-            bending,
-            twist,
-            moment_on_i,
-            broken_by_moment,
-        } = &mut *moments;
-        let broken: u64 = list
-            .par_iter_mut()
-            .zip(sections.par_iter())
-            .zip(bending.par_iter_mut())
-            .zip(twist.par_iter_mut())
-            .zip(moment_on_i.par_iter_mut())
-            .zip(records.par_iter_mut())
-            .with_min_len(256)
-            .map(|(((((bond, section), theta_b), theta_t), m), record)| {
-                if !bond.intact {
-                    // A bond eq (2) broke this step also lets go of its moments' energy.
-                    if *theta_b != DVec3::ZERO || *theta_t != 0.0 {
-                        record.released_energy += section.moment_energy(*theta_b, *theta_t);
-                        (*theta_b, *theta_t) = (DVec3::ZERO, 0.0);
-                    }
-                    *m = DVec3::ZERO;
-                    return 0;
-                }
-                let law = &laws[bond.law as usize];
-                let step = moment_step::<D>(p, (bond, law), section, (*theta_b, *theta_t), dt);
-                (*theta_b, *theta_t, *m) = (step.bending, step.twist, step.moment_on_i);
-                if step.intact {
-                    0
-                } else {
-                    // As eq (2)'s breaking does: the contact that follows starts unsheared.
-                    bond.intact = false;
-                    bond.shear = DVec3::ZERO;
-                    // The contact that follows holds ½ kn un² of the pair's overlap.
-                    let (i, j) = (bond.i as usize, bond.j as usize);
-                    let contact = materials.contact_law(p.material[i], p.material[j]);
-                    let kin = D::kinematics(p, i, j);
-                    record.released_energy = step.released_energy
-                        - contact_strain_energy::<D>(&kin, p.radius[i] + p.radius[j], contact, dt);
-                    1
-                }
+impl BondMoments {
+    /// Each bond's moment state, in the order of [`Bonds::list`], for the bond pass.
+    pub fn per_bond(&mut self) -> impl IndexedParallelIterator<Item = BondMoment<'_>> {
+        self.sections
+            .par_iter()
+            .zip(self.bending.par_iter_mut())
+            .zip(self.twist.par_iter_mut())
+            .zip(self.moment_on_i.par_iter_mut())
+            .map(|(((section, bending), twist), on_i)| BondMoment {
+                section,
+                bending,
+                twist,
+                on_i,
             })
-            .sum();
-        *broken_by_moment += broken;
-        let incidence = &bonds.incidence;
-        let torque = &mut particles.torque;
-        torque
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(512)
-            .for_each(|(i, t)| {
-                let mut sum = DVec3::ZERO;
-                for (k, side) in incidence.of(i) {
-                    if side == 0 {
-                        sum += moment_on_i[k];
-                    } else {
-                        sum -= moment_on_i[k];
-                    }
-                }
-                *t += sum;
-            });
+    }
+}
+
+impl BondMoments {
+    /// The moment state of consecutive runs of `size` bonds, in the order of [`Bonds::list`],
+    /// for a bond pass that takes its bonds `size` at a time.
+    pub fn per_chunk(
+        &mut self,
+        size: usize,
+    ) -> impl IndexedParallelIterator<Item = MomentChunk<'_>> {
+        self.sections
+            .par_chunks(size)
+            .zip(self.bending.par_chunks_mut(size))
+            .zip(self.twist.par_chunks_mut(size))
+            .zip(self.moment_on_i.par_chunks_mut(size))
+            .map(|(((sections, bending), twist), on_i)| MomentChunk {
+                sections,
+                bending,
+                twist,
+                on_i,
+            })
+    }
+}
+
+/// The moment state of a run of consecutive bonds.
+pub struct MomentChunk<'a> {
+    sections: &'a [BondSection],
+    bending: &'a mut [DVec3],
+    twist: &'a mut [f64],
+    on_i: &'a mut [DVec3],
+}
+
+impl MomentChunk<'_> {
+    /// The `k`-th bond's of the run.
+    pub fn bond(&mut self, k: usize) -> BondMoment<'_> {
+        BondMoment {
+            section: &self.sections[k],
+            bending: &mut self.bending[k],
+            twist: &mut self.twist[k],
+            on_i: &mut self.on_i[k],
+        }
+    }
+}
+
+/// One bond's moment state, borrowed for its step in the bond pass.
+pub struct BondMoment<'a> {
+    section: &'a BondSection,
+    bending: &'a mut DVec3,
+    twist: &'a mut f64,
+    on_i: &'a mut DVec3,
+}
+
+impl BondMoment<'_> {
+    /// The moment step of a bond its force law left intact this step (its new shear already in
+    /// `bond`): turns it, sets its moment on i, and breaks it when the combined criterion is
+    /// exceeded, booking in `record` the energy it released. True when it broke here.
+    pub fn after_force_law<D: Dim>(
+        self,
+        p: &Particles,
+        (bond, law): (&mut Bond, &BondLaw),
+        record: &mut ContactRecord,
+        materials: &Materials,
+        dt: f64,
+    ) -> bool {
+        let state = (*self.bending, *self.twist);
+        let step = moment_step::<D>(p, (&*bond, law), self.section, state, dt);
+        (*self.bending, *self.twist, *self.on_i) = (step.bending, step.twist, step.moment_on_i);
+        if step.intact {
+            return false;
+        }
+        // As eq (2)'s breaking does: the contact that follows starts unsheared.
+        bond.intact = false;
+        bond.shear = DVec3::ZERO;
+        // The contact that follows holds ½ kn un² of the pair's overlap.
+        let (i, j) = (bond.i as usize, bond.j as usize);
+        let contact = materials.contact_law(p.material[i], p.material[j]);
+        let kin = D::kinematics(p, i, j);
+        record.released_energy = step.released_energy
+            - contact_strain_energy::<D>(&kin, p.radius[i] + p.radius[j], contact, dt);
+        true
+    }
+
+    /// A broken bond carries no moment; in the step eq (2) broke it, it also lets go of its
+    /// moments' energy, added to the release `record` holds.
+    pub fn release(self, record: &mut ContactRecord) {
+        if *self.bending != DVec3::ZERO || *self.twist != 0.0 {
+            record.released_energy += self.section.moment_energy(*self.bending, *self.twist);
+            (*self.bending, *self.twist) = (DVec3::ZERO, 0.0);
+        }
+        *self.on_i = DVec3::ZERO;
     }
 }
 

@@ -16,6 +16,10 @@ use crate::particles::Particles;
 
 /// Vector arithmetic of one dimension on the assembly's 3-vectors.
 pub trait Dim: Copy + Send + Sync + 'static {
+    /// Discs in the x–y plane (the choice of a loop written per dimension outside this trait,
+    /// such as [`crate::bond_lanes`]).
+    const PLANAR: bool;
+
     /// Geometry and relative surface velocity of particle j with respect to particle i.
     fn kinematics(p: &Particles, i: usize, j: usize) -> PairKinematics;
 
@@ -54,6 +58,8 @@ pub struct Planar;
 pub struct Spatial;
 
 impl Dim for Planar {
+    const PLANAR: bool = true;
+
     #[inline]
     fn kinematics(p: &Particles, i: usize, j: usize) -> PairKinematics {
         PairKinematics::of_planar(p, i, j)
@@ -87,6 +93,8 @@ impl Dim for Planar {
 }
 
 impl Dim for Spatial {
+    const PLANAR: bool = false;
+
     #[inline]
     fn kinematics(p: &Particles, i: usize, j: usize) -> PairKinematics {
         PairKinematics::of(p, i, j)

@@ -6,6 +6,7 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 use rayon::prelude::*;
 
+use crate::bond_moments::BondMoments;
 use crate::bonds::Bonds;
 use crate::contacts::Contacts;
 
@@ -293,15 +294,32 @@ impl Incidence {
         }
         *torque += moment * r;
     }
+
+    /// The sum of the pair moments `moment_on_i` on particle `i`: each pair's on its i, its
+    /// opposite on its j (N·m).
+    #[inline]
+    fn moment_on(&self, i: usize, moment_on_i: &[DVec3]) -> DVec3 {
+        let mut sum = DVec3::ZERO;
+        for (k, side) in self.of(i) {
+            if side == 0 {
+                sum += moment_on_i[k];
+            } else {
+                sum -= moment_on_i[k];
+            }
+        }
+        sum
+    }
 }
 
 /// PairForces stage, after the bond and contact laws: sets every particle's force and torque
-/// to the sum of its bonds' and contacts' pair forces. One pass over the particles, in parallel
-/// and in a fixed order (results do not depend on the thread count); it is also the
-/// accumulators' reset (YADE's ForceResetter), so the systems after it add to a step's own
-/// forces.
-pub fn apply_pair_forces(mut assembly: Query<(&mut Particles, &Bonds, &Contacts)>) {
-    for (mut particles, bonds, contacts) in &mut assembly {
+/// to the sum of its bonds' and contacts' pair forces, and of its bonds' moments where
+/// [`crate::bond_moments`] gives them. One pass over the particles, in parallel and in a fixed
+/// order (results do not depend on the thread count); it is also the accumulators' reset
+/// (YADE's ForceResetter), so the systems after it add to a step's own forces.
+pub fn apply_pair_forces(
+    mut assembly: Query<(&mut Particles, &Bonds, &Contacts, Option<&BondMoments>)>,
+) {
+    for (mut particles, bonds, contacts, moments) in &mut assembly {
         let Particles {
             force,
             torque,
@@ -318,6 +336,9 @@ pub fn apply_pair_forces(mut assembly: Query<(&mut Particles, &Bonds, &Contacts)
                 let r = radius[i];
                 bonds.incidence.add_to(i, r, &bonds.forces, f, t);
                 contacts.incidence.add_to(i, r, &contacts.forces, f, t);
+                if let Some(m) = moments {
+                    *t += bonds.incidence.moment_on(i, &m.moment_on_i);
+                }
             });
     }
 }

@@ -8,6 +8,7 @@
 
 pub mod benchmark;
 pub mod bond_forces;
+pub mod bond_lanes;
 pub mod bond_moments;
 pub mod bonds;
 pub mod checkpoint;
