@@ -126,6 +126,35 @@ impl Gathered {
     }
 }
 
+/// The state of the four bonds' particles i and j, gathered into lanes.
+struct Pair4 {
+    xi: Vec4,
+    xj: Vec4,
+    vi: Vec4,
+    vj: Vec4,
+    wi: Vec4,
+    wj: Vec4,
+    ri: f64x4,
+    rj: f64x4,
+}
+
+impl Pair4 {
+    #[inline(always)]
+    fn of(p: &Particles, g: &Gathered) -> Self {
+        let (i, j) = (&g.i, &g.j);
+        Self {
+            xi: Vec4::gather(&p.position, i),
+            xj: Vec4::gather(&p.position, j),
+            vi: Vec4::gather(&p.velocity, i),
+            vj: Vec4::gather(&p.velocity, j),
+            wi: Vec4::gather(&p.angular_velocity, i),
+            wj: Vec4::gather(&p.angular_velocity, j),
+            ri: gather(&p.radius, i),
+            rj: gather(&p.radius, j),
+        }
+    }
+}
+
 /// The outcome of four lanes from which of them hold, their new shear, their forces on i and
 /// their torques per radius.
 #[inline(always)]
@@ -146,32 +175,20 @@ fn outcome(holds: [bool; 4], shear: Vec4, on_i: Vec4, moment: Vec4) -> FourBonds
 #[inline]
 pub fn spatial_four(p: &Particles, bonds: &[Bond; 4], laws: &[BondLaw], dt: f64) -> FourBonds {
     let g = Gathered::of(bonds, laws);
-    let (xi, xj) = (
-        Vec4::gather(&p.position, &g.i),
-        Vec4::gather(&p.position, &g.j),
-    );
-    let (d_x, d_y, d_z) = (xj.x - xi.x, xj.y - xi.y, xj.z - xi.z);
+    let q = Pair4::of(p, &g);
+    let (d_x, d_y, d_z) = (q.xj.x - q.xi.x, q.xj.y - q.xi.y, q.xj.z - q.xi.z);
     let distance = (d_x * d_x + d_y * d_y + d_z * d_z).sqrt();
     let inv = f64x4::ONE / distance;
     let (n_x, n_y, n_z) = (d_x * inv, d_y * inv, d_z * inv);
-    let (wi, wj) = (
-        Vec4::gather(&p.angular_velocity, &g.i),
-        Vec4::gather(&p.angular_velocity, &g.j),
-    );
-    let (ri, rj) = (gather(&p.radius, &g.i), gather(&p.radius, &g.j));
     let (s_x, s_y, s_z) = (
-        wi.x * ri + wj.x * rj,
-        wi.y * ri + wj.y * rj,
-        wi.z * ri + wj.z * rj,
-    );
-    let (vi, vj) = (
-        Vec4::gather(&p.velocity, &g.i),
-        Vec4::gather(&p.velocity, &g.j),
+        q.wi.x * q.ri + q.wj.x * q.rj,
+        q.wi.y * q.ri + q.wj.y * q.rj,
+        q.wi.z * q.ri + q.wj.z * q.rj,
     );
     // v_j − v_i − spin × n.
-    let rv_x = vj.x - vi.x - (s_y * n_z - n_y * s_z);
-    let rv_y = vj.y - vi.y - (s_z * n_x - n_z * s_x);
-    let rv_z = vj.z - vi.z - (s_x * n_y - n_x * s_y);
+    let rv_x = q.vj.x - q.vi.x - (s_y * n_z - n_y * s_z);
+    let rv_y = q.vj.y - q.vi.y - (s_z * n_x - n_z * s_x);
+    let rv_z = q.vj.z - q.vi.z - (s_x * n_y - n_x * s_y);
     let normal_force = g.kn * (distance - g.rest);
     // The shear advanced and projected onto the tangent plane (advance_shear), times kt.
     let dt = f64x4::splat(dt);
@@ -210,27 +227,15 @@ pub fn spatial_four(p: &Particles, bonds: &[Bond; 4], laws: &[BondLaw], dt: f64)
 #[inline]
 pub fn planar_four(p: &Particles, bonds: &[Bond; 4], laws: &[BondLaw], dt: f64) -> FourBonds {
     let g = Gathered::of(bonds, laws);
-    let (xi, xj) = (
-        Vec4::gather(&p.position, &g.i),
-        Vec4::gather(&p.position, &g.j),
-    );
-    let (d_x, d_y) = (xj.x - xi.x, xj.y - xi.y);
+    let q = Pair4::of(p, &g);
+    let (d_x, d_y) = (q.xj.x - q.xi.x, q.xj.y - q.xi.y);
     let distance = (d_x * d_x + d_y * d_y).sqrt();
     let inv = f64x4::ONE / distance;
     let (n_x, n_y) = (d_x * inv, d_y * inv);
-    let (wi, wj) = (
-        Vec4::gather(&p.angular_velocity, &g.i),
-        Vec4::gather(&p.angular_velocity, &g.j),
-    );
-    let (ri, rj) = (gather(&p.radius, &g.i), gather(&p.radius, &g.j));
-    let spin = wi.z * ri + wj.z * rj;
-    let (vi, vj) = (
-        Vec4::gather(&p.velocity, &g.i),
-        Vec4::gather(&p.velocity, &g.j),
-    );
+    let spin = q.wi.z * q.ri + q.wj.z * q.rj;
     // v_j − v_i − spin ẑ × n, with ẑ × n = (−n_y, n_x).
-    let rv_x = vj.x - vi.x + spin * n_y;
-    let rv_y = vj.y - vi.y - spin * n_x;
+    let rv_x = q.vj.x - q.vi.x + spin * n_y;
+    let rv_y = q.vj.y - q.vi.y - spin * n_x;
     let normal_force = g.kn * (distance - g.rest);
     let dt = f64x4::splat(dt);
     let (u_x, u_y) = (g.shear.x + rv_x * dt, g.shear.y + rv_y * dt);
