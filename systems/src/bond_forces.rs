@@ -199,11 +199,10 @@ pub fn bond_forces<D: Dim>(
     }
 }
 
-/// Whether no bond law has dashpots under `damping` (local or no damping, no damping ratios).
+/// Whether no bond law has dashpots under `damping` (local or no damping, no damping ratios):
+/// the condition under which [`Dashpot::of`] gives none whatever the pair's mass.
 fn no_dashpots(damping: &Damping, laws: &[BondLaw]) -> bool {
-    laws.iter().all(|law| {
-        Dashpot::of(damping, law.damping_ratio, law.kn, law.kt, || 0.0) == Dashpot::default()
-    })
+    damping.viscous_ratio() == 0.0 && laws.iter().all(|law| law.damping_ratio == 0.0)
 }
 
 /// A plugin's per-bond state as `Some` of each bond's, or `None` for each of the `n` bonds when
