@@ -60,10 +60,7 @@ impl BondStep<'_> {
                 if dashpot != Dashpot::default() {
                     record.dashpot_force = out.dashpot_force;
                 }
-                return match moment {
-                    Some(m) => m.after_force_law::<D>(p, (bond, law), record, self.materials, dt),
-                    None => false,
-                } as u64;
+                return self.moment_after_law::<D>(bond, record, moment);
             }
             broke_releasing = Some(out.released_energy);
         }
@@ -95,38 +92,46 @@ impl BondStep<'_> {
         0
     }
 
-    /// Up to four bonds of laws without dashpots and without softening: eq (2)'s law in SIMD
-    /// lanes ([`crate::bond_lanes`]) for those that hold, then their `moments`' step when they
-    /// have moments, and [`BondStep::run`] for the others (the same results as `run` on each).
-    /// Returns how many of them the moments broke.
-    fn run_four<D: Dim>(
+    /// The step of an intact bond's `moment`, when it has one, after its force law held: 1 when
+    /// the moment broke it, else 0.
+    fn moment_after_law<D: Dim>(
+        &self,
+        bond: &mut Bond,
+        record: &mut ContactRecord,
+        moment: Option<BondMoment<'_>>,
+    ) -> u64 {
+        let Some(m) = moment else { return 0 };
+        let law = &self.laws[bond.law as usize];
+        m.after_force_law::<D>(self.p, (bond, law), record, self.materials, self.dt) as u64
+    }
+
+    /// A run of up to four consecutive bonds with their plugins' states. With `lanes` (no
+    /// dashpots, no softening), eq (2)'s law runs in SIMD lanes ([`crate::bond_lanes`]) and
+    /// each bond that holds takes its outcome and its moment step; every other bond takes
+    /// [`BondStep::run`] (the same results as `run` on each). Returns how many the moments broke.
+    fn run_chunk<D: Dim>(
         &self,
         (bonds, forces, records): (&mut [Bond], &mut [PairForce], &mut [ContactRecord]),
-        mut moments: Option<MomentChunk<'_>>,
+        (mut softening, mut moments): (Option<&mut [SofteningBond]>, Option<MomentChunk<'_>>),
+        lanes: bool,
     ) -> u64 {
         let lanes = <&[Bond; 4]>::try_from(&*bonds)
             .ok()
+            .filter(|_| lanes)
             .map(|four| bond_law_four::<D>(self.p, four, self.laws, self.dt));
         let mut broken_by_moment = 0;
         for (k, ((bond, f), record)) in bonds.iter_mut().zip(forces).zip(records).enumerate() {
             let moment = moments.as_mut().map(|m| m.bond(k));
-            match &lanes {
+            broken_by_moment += match &lanes {
                 Some(out) if out.holds[k] => {
                     (bond.shear, *f) = (out.shear[k], out.force[k]);
-                    if let Some(m) = moment {
-                        let law = &self.laws[bond.law as usize];
-                        let broke = m.after_force_law::<D>(
-                            self.p,
-                            (bond, law),
-                            record,
-                            self.materials,
-                            self.dt,
-                        );
-                        broken_by_moment += broke as u64;
-                    }
+                    self.moment_after_law::<D>(bond, record, moment)
                 }
-                _ => broken_by_moment += self.run::<D>((bond, f, record), None, moment),
-            }
+                _ => {
+                    let state = softening.as_mut().map(|s| &mut s[k]);
+                    self.run::<D>((bond, f, record), state, moment)
+                }
+            };
         }
         broken_by_moment
     }
@@ -161,36 +166,22 @@ pub fn bond_forces<D: Dim>(
             materials: &materials,
             dt: clock.dt,
         };
-        if softening.is_none() && no_dashpots(&damping, laws) {
-            let chunks = list
-                .par_chunks_mut(4)
-                .zip(forces.par_chunks_mut(4))
-                .zip(records.par_chunks_mut(4));
-            let n = chunks.len();
-            let broken_by_moment: u64 = chunks
-                .zip(optional(moments.as_mut().map(|m| m.per_chunk(4)), n))
-                .with_min_len(64)
-                .map(|(((bonds, f), records), moments)| {
-                    step.run_four::<D>((bonds, f, records), moments)
-                })
-                .sum();
-            if let Some(m) = moments.as_mut() {
-                m.broken_by_moment += broken_by_moment;
-            }
-            continue;
-        }
-        let n = list.len();
-        let softening = optional(softening.as_mut().map(|s| s.bonds.par_iter_mut()), n);
-        let per_bond_moments = optional(moments.as_mut().map(|m| m.per_bond()), n);
-        let broken_by_moment: u64 = list
-            .par_iter_mut()
-            .zip(forces.par_iter_mut())
-            .zip(records.par_iter_mut())
-            .zip(softening)
-            .zip(per_bond_moments)
-            .with_min_len(256)
-            .map(|((((bond, f), record), state), moment)| {
-                step.run::<D>((bond, f, record), state, moment)
+        let lanes = softening.is_none()
+            && laws
+                .iter()
+                .all(|law| Dashpot::none(&damping, law.damping_ratio));
+        let chunks = list
+            .par_chunks_mut(LANES)
+            .zip(forces.par_chunks_mut(LANES))
+            .zip(records.par_chunks_mut(LANES));
+        let n = chunks.len();
+        let softening = optional(softening.as_mut().map(|s| s.bonds.par_chunks_mut(LANES)), n);
+        let moment_chunks = optional(moments.as_mut().map(|m| m.per_chunk(LANES)), n);
+        let broken_by_moment: u64 = chunks
+            .zip(softening.zip(moment_chunks))
+            .with_min_len(256 / LANES)
+            .map(|(((bonds, f), records), plugins)| {
+                step.run_chunk::<D>((bonds, f, records), plugins, lanes)
             })
             .sum();
         if let Some(m) = moments.as_mut() {
@@ -199,14 +190,11 @@ pub fn bond_forces<D: Dim>(
     }
 }
 
-/// Whether no bond law has dashpots under `damping` (local or no damping, no damping ratios):
-/// the condition under which [`Dashpot::of`] gives none whatever the pair's mass.
-fn no_dashpots(damping: &Damping, laws: &[BondLaw]) -> bool {
-    damping.viscous_ratio() == 0.0 && laws.iter().all(|law| law.damping_ratio == 0.0)
-}
+/// Bonds per SIMD run of [`crate::bond_lanes`].
+const LANES: usize = 4;
 
-/// A plugin's per-bond state as `Some` of each bond's, or `None` for each of the `n` bonds when
-/// the plugin is off (rayon drives each case as its own monomorphised loop).
+/// A plugin's state per run of bonds as `Some` of each run's, or `None` for each of the `n` runs
+/// when the plugin is off (rayon drives each case as its own monomorphised loop).
 fn optional<I: IndexedParallelIterator>(
     state: Option<I>,
     n: usize,

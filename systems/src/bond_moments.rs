@@ -247,23 +247,6 @@ fn moment_step<D: Dim>(
 }
 
 impl BondMoments {
-    /// Each bond's moment state, in the order of [`Bonds::list`], for the bond pass.
-    pub fn per_bond(&mut self) -> impl IndexedParallelIterator<Item = BondMoment<'_>> {
-        self.sections
-            .par_iter()
-            .zip(self.bending.par_iter_mut())
-            .zip(self.twist.par_iter_mut())
-            .zip(self.moment_on_i.par_iter_mut())
-            .map(|(((section, bending), twist), on_i)| BondMoment {
-                section,
-                bending,
-                twist,
-                on_i,
-            })
-    }
-}
-
-impl BondMoments {
     /// The moment state of consecutive runs of `size` bonds, in the order of [`Bonds::list`],
     /// for a bond pass that takes its bonds `size` at a time.
     pub fn per_chunk(

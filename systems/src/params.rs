@@ -108,6 +108,13 @@ pub struct Dashpot {
 }
 
 impl Dashpot {
+    /// Whether a pair whose own damping ratio is `ratio` has no dashpots under `damping`,
+    /// whatever its mass.
+    #[inline]
+    pub fn none(damping: &Damping, ratio: f64) -> bool {
+        ratio == 0.0 && damping.viscous_ratio() == 0.0
+    }
+
     /// c = 2ζ√(m*·k) on each spring for a pair of reduced mass `m_eff()` (only computed when a
     /// dashpot is there), with the pair's own ratio ζ = `ratio` and the global `Viscous` ratio.
     #[inline]
@@ -118,10 +125,10 @@ impl Dashpot {
         kt: f64,
         m_eff: impl FnOnce() -> f64,
     ) -> Self {
-        let viscous = damping.viscous_ratio();
-        if ratio == 0.0 && viscous == 0.0 {
+        if Self::none(damping, ratio) {
             return Self::default();
         }
+        let viscous = damping.viscous_ratio();
         let m = m_eff();
         let normal_scale = 2.0 * (m * kn).sqrt();
         Self {
