@@ -106,9 +106,10 @@ impl BondStep<'_> {
     }
 
     /// A run of up to four consecutive bonds with their plugins' states. With `lanes` (no
-    /// dashpots, no softening), eq (2)'s law runs in SIMD lanes ([`crate::bond_lanes`]) and
-    /// each bond that holds takes its outcome and its moment step; every other bond takes
-    /// [`BondStep::run`] (the same results as `run` on each). Returns how many the moments broke.
+    /// dashpots, no softening), eq (2)'s law and the moment step run in SIMD lanes
+    /// ([`crate::bond_lanes`]) and each bond that holds takes their outcome; every other bond
+    /// takes [`BondStep::run`] (the same results as `run` on each). Returns how many the
+    /// moments broke.
     fn run_chunk<D: Dim>(
         &self,
         (bonds, forces, records): (&mut [Bond], &mut [PairForce], &mut [ContactRecord]),
@@ -118,20 +119,17 @@ impl BondStep<'_> {
         let lanes = <&[Bond; 4]>::try_from(&*bonds)
             .ok()
             .filter(|_| lanes)
-            .map(|four| bond_law_four::<D>(self.p, four, self.laws, self.dt));
+            .map(|four| bond_law_four::<D>(self.p, four, self.laws, self.dt, moments.as_mut()));
         let mut broken_by_moment = 0;
         for (k, ((bond, f), record)) in bonds.iter_mut().zip(forces).zip(records).enumerate() {
-            let moment = moments.as_mut().map(|m| m.bond(k));
-            broken_by_moment += match &lanes {
-                Some(out) if out.holds[k] => {
-                    (bond.shear, *f) = (out.shear[k], out.force[k]);
-                    self.moment_after_law::<D>(bond, record, moment)
-                }
+            match &lanes {
+                Some(out) if out.holds[k] => (bond.shear, *f) = (out.shear[k], out.force[k]),
                 _ => {
                     let state = softening.as_mut().map(|s| &mut s[k]);
-                    self.run::<D>((bond, f, record), state, moment)
+                    let moment = moments.as_mut().map(|m| m.bond(k));
+                    broken_by_moment += self.run::<D>((bond, f, record), state, moment);
                 }
-            };
+            }
         }
         broken_by_moment
     }

@@ -5,37 +5,44 @@
 //! Each lane does the operations of [`crate::interaction::PairKinematics`] and
 //! [`crate::bonds::bond_law`] for an intact bond without dashpots, in the same order, and IEEE
 //! arithmetic (square root and division included) rounds a lane as it rounds a scalar: the
-//! results are the scalar law's bit for bit. A lane whose bond breaks in this step, is already
-//! broken or has coincident centres is marked for the scalar law, which does the rest.
+//! results are the scalar law's bit for bit. Where the bonds carry moments
+//! ([`crate::bond_moments`]), the lanes also take the moment step of each bond whose law held,
+//! in the operations of its scalar step. A lane whose bond breaks in this step (by its force
+//! or its moments), is already broken or has coincident centres is marked for the scalar law,
+//! which does the rest.
 
 use glam::DVec3;
 use wide::{f64x4, CmpGt};
 
+use crate::bond_moments::MomentChunk;
 use crate::bonds::{Bond, BondLaw};
-use crate::dim::Dim;
+use crate::dim::{Dim, Planar, Spatial};
 use crate::interaction::PairForce;
 use crate::particles::Particles;
 
 /// What the lanes computed for four bonds: for each lane that `holds` (intact, and holding
-/// this step), its new shear displacement and its pair force; the others are the scalar law's.
+/// this step), its new shear displacement and its pair force (and its moment state, written
+/// into the bonds' [`MomentChunk`]); the others are the scalar law's.
 pub struct FourBonds {
     pub holds: [bool; 4],
     pub shear: [DVec3; 4],
     pub force: [PairForce; 4],
 }
 
-/// Eq (1)–(2) for four intact bonds without dashpots, in `D`'s arithmetic.
+/// Eq (1)–(2) for four intact bonds without dashpots, in `D`'s arithmetic, and the moment step
+/// of those that hold when `moments` holds their moment state.
 #[inline]
 pub fn bond_law_four<D: Dim>(
     p: &Particles,
     bonds: &[Bond; 4],
     laws: &[BondLaw],
     dt: f64,
+    moments: Option<&mut MomentChunk<'_>>,
 ) -> FourBonds {
     if D::PLANAR {
-        planar_four(p, bonds, laws, dt)
+        planar_four(p, bonds, laws, dt, moments)
     } else {
-        spatial_four(p, bonds, laws, dt)
+        spatial_four(p, bonds, laws, dt, moments)
     }
 }
 
@@ -55,6 +62,31 @@ impl Vec4 {
             x: f64x4::from([a.x, b.x, c.x, d.x]),
             y: f64x4::from([a.y, b.y, c.y, d.y]),
             z: f64x4::from([a.z, b.z, c.z, d.z]),
+        }
+    }
+
+    #[inline(always)]
+    fn of(v: &[DVec3]) -> Self {
+        Self::gather(v, &[0, 1, 2, 3])
+    }
+
+    /// a·b in `D`'s arithmetic ([`Dim::dot`]: x and y only in the plane).
+    #[inline(always)]
+    fn dot<D: Dim>(self, b: Self) -> f64x4 {
+        let xy = self.x * b.x + self.y * b.y;
+        if D::PLANAR {
+            xy
+        } else {
+            xy + self.z * b.z
+        }
+    }
+
+    #[inline(always)]
+    fn scaled(self, s: f64x4) -> Self {
+        Self {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
         }
     }
 
@@ -173,7 +205,13 @@ fn outcome(holds: [bool; 4], shear: Vec4, on_i: Vec4, moment: Vec4) -> FourBonds
 
 /// Four bonds of spheres: [`crate::interaction::PairKinematics::of`], then eq (1)–(2).
 #[inline]
-pub fn spatial_four(p: &Particles, bonds: &[Bond; 4], laws: &[BondLaw], dt: f64) -> FourBonds {
+pub fn spatial_four(
+    p: &Particles,
+    bonds: &[Bond; 4],
+    laws: &[BondLaw],
+    dt: f64,
+    moments: Option<&mut MomentChunk<'_>>,
+) -> FourBonds {
     let g = Gathered::of(bonds, laws);
     let q = Pair4::of(p, &g);
     let (d_x, d_y, d_z) = (q.xj.x - q.xi.x, q.xj.y - q.xi.y, q.xj.z - q.xi.z);
@@ -204,7 +242,21 @@ pub fn spatial_four(p: &Particles, bonds: &[Bond; 4], laws: &[BondLaw], dt: f64)
         z: u_z - n_z * along,
     };
     let (t_x, t_y, t_z) = (g.kt * shear.x, g.kt * shear.y, g.kt * shear.z);
-    let holds = g.holds(distance, normal_force, t_x * t_x + t_y * t_y + t_z * t_z);
+    let mut holds = g.holds(distance, normal_force, t_x * t_x + t_y * t_y + t_z * t_z);
+    if let Some(m) = moments {
+        let axis = Vec4 {
+            x: d_x,
+            y: d_y,
+            z: d_z,
+        };
+        let frame = BondFrame {
+            axis,
+            distance,
+            normal_force,
+            shear,
+        };
+        holds = moment_four::<Spatial>(&q, &g, frame, m, dt, holds);
+    }
     // intact_bond without dashpots: the normal one's 0·u̇n and the tangential one's zero added.
     let normal_velocity = rv_x * n_x + rv_y * n_y + rv_z * n_z;
     let f_n = normal_force + f64x4::ZERO * normal_velocity;
@@ -225,7 +277,13 @@ pub fn spatial_four(p: &Particles, bonds: &[Bond; 4], laws: &[BondLaw], dt: f64)
 /// Four bonds of discs in the x–y plane: [`crate::interaction::PairKinematics::of_planar`],
 /// then eq (1)–(2) with the [`crate::dim::Planar`] arithmetic.
 #[inline]
-pub fn planar_four(p: &Particles, bonds: &[Bond; 4], laws: &[BondLaw], dt: f64) -> FourBonds {
+pub fn planar_four(
+    p: &Particles,
+    bonds: &[Bond; 4],
+    laws: &[BondLaw],
+    dt: f64,
+    moments: Option<&mut MomentChunk<'_>>,
+) -> FourBonds {
     let g = Gathered::of(bonds, laws);
     let q = Pair4::of(p, &g);
     let (d_x, d_y) = (q.xj.x - q.xi.x, q.xj.y - q.xi.y);
@@ -246,7 +304,21 @@ pub fn planar_four(p: &Particles, bonds: &[Bond; 4], laws: &[BondLaw], dt: f64) 
         z: f64x4::ZERO,
     };
     let (t_x, t_y) = (g.kt * shear.x, g.kt * shear.y);
-    let holds = g.holds(distance, normal_force, t_x * t_x + t_y * t_y);
+    let mut holds = g.holds(distance, normal_force, t_x * t_x + t_y * t_y);
+    if let Some(m) = moments {
+        let axis = Vec4 {
+            x: d_x,
+            y: d_y,
+            z: f64x4::ZERO,
+        };
+        let frame = BondFrame {
+            axis,
+            distance,
+            normal_force,
+            shear,
+        };
+        holds = moment_four::<Planar>(&q, &g, frame, m, dt, holds);
+    }
     let normal_velocity = rv_x * n_x + rv_y * n_y;
     let f_n = normal_force + f64x4::ZERO * normal_velocity;
     let (t_x, t_y) = (t_x + f64x4::ZERO, t_y + f64x4::ZERO);
@@ -261,4 +333,101 @@ pub fn planar_four(p: &Particles, bonds: &[Bond; 4], laws: &[BondLaw], dt: f64) 
         z: n_x * t_y - t_x * n_y,
     };
     outcome(holds, shear, on_i, moment)
+}
+
+/// What the moment step takes from the force law's lanes: the bond axis x_j − x_i (in the
+/// plane for discs) and its length, eq (1)'s normal force, and the new shear displacement.
+struct BondFrame {
+    axis: Vec4,
+    distance: f64x4,
+    normal_force: f64x4,
+    shear: Vec4,
+}
+
+/// The moment step of [`crate::bond_moments`] (its `moment_step`, operation for operation) for
+/// the lanes whose force law `holds`: turns each bond by (ω_j − ω_i)·Δt, keeps the bending in
+/// the cross-section, and tests the combined stresses. Writes the new rotation and moment of
+/// the lanes that still hold into `m`, and returns which those are.
+#[inline(always)]
+fn moment_four<D: Dim>(
+    q: &Pair4,
+    g: &Gathered,
+    frame: BondFrame,
+    m: &mut MomentChunk<'_>,
+    dt: f64x4,
+    holds: [bool; 4],
+) -> [bool; 4] {
+    let section = |f: fn(&crate::bond_moments::BondSection) -> f64| {
+        f64x4::from([
+            f(&m.sections[0]),
+            f(&m.sections[1]),
+            f(&m.sections[2]),
+            f(&m.sections[3]),
+        ])
+    };
+    let BondFrame {
+        axis,
+        distance,
+        normal_force,
+        shear,
+    } = frame;
+    let normal = Vec4 {
+        x: axis.x / distance,
+        y: axis.y / distance,
+        z: axis.z / distance,
+    };
+    // Dim::about_normal: a disc turns about z only.
+    let spin = if D::PLANAR {
+        Vec4 {
+            x: f64x4::ZERO,
+            y: f64x4::ZERO,
+            z: (q.wj.z - q.wi.z) * dt,
+        }
+    } else {
+        Vec4 {
+            x: (q.wj.x - q.wi.x) * dt,
+            y: (q.wj.y - q.wi.y) * dt,
+            z: (q.wj.z - q.wi.z) * dt,
+        }
+    };
+    let bending = Vec4::of(m.bending);
+    let twist = f64x4::from([m.twist[0], m.twist[1], m.twist[2], m.twist[3]]);
+    let twist = twist + spin.dot::<D>(normal);
+    let turned = Vec4 {
+        x: bending.x + spin.x,
+        y: bending.y + spin.y,
+        z: bending.z + spin.z,
+    };
+    let along = turned.dot::<D>(normal);
+    let bending = Vec4 {
+        x: turned.x - normal.x * along,
+        y: turned.y - normal.y * along,
+        z: turned.z - normal.z * along,
+    };
+    let bending_moment = bending.scaled(section(|s| s.bending_stiffness));
+    let twisting_moment = twist * section(|s| s.twisting_stiffness);
+    let tensile = normal_force
+        + (bending_moment.x * bending_moment.x
+            + bending_moment.y * bending_moment.y
+            + bending_moment.z * bending_moment.z)
+            .sqrt()
+            * section(|s| s.bending_lever);
+    let shear_stress =
+        g.kt * shear.dot::<D>(shear).sqrt() + twisting_moment.abs() * section(|s| s.twisting_lever);
+    let breaks = (tensile.cmp_gt(g.rn) | shear_stress.cmp_gt(g.rt)).move_mask();
+    let twisted = normal.scaled(twisting_moment);
+    let on_i = Vec4 {
+        x: bending_moment.x + twisted.x,
+        y: bending_moment.y + twisted.y,
+        z: bending_moment.z + twisted.z,
+    };
+    let (bending, twist, on_i) = (bending.lanes(), twist.to_array(), on_i.lanes());
+    let mut still = holds;
+    for k in 0..4 {
+        still[k] &= breaks & (1 << k) == 0;
+        if still[k] {
+            (m.bending[k], m.twist[k], m.on_i[k]) = (bending[k], twist[k], on_i[k]);
+        }
+    }
+    still
 }

@@ -269,10 +269,10 @@ impl BondMoments {
 
 /// The moment state of a run of consecutive bonds.
 pub struct MomentChunk<'a> {
-    sections: &'a [BondSection],
-    bending: &'a mut [DVec3],
-    twist: &'a mut [f64],
-    on_i: &'a mut [DVec3],
+    pub(crate) sections: &'a [BondSection],
+    pub(crate) bending: &'a mut [DVec3],
+    pub(crate) twist: &'a mut [f64],
+    pub(crate) on_i: &'a mut [DVec3],
 }
 
 impl MomentChunk<'_> {
