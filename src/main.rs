@@ -714,39 +714,87 @@ fn parse_moments(values: &[f64]) -> Result<rockcut::scene::MomentSpec, AppError>
 
 /// `rockcut calibrate`.
 fn calibrate_command(args: CalibrateArgs, stop: &'static AtomicBool) -> Result<(), AppError> {
-    let CalibrateArgs {
-        dim,
-        radii,
-        target,
-        base,
-        moments,
-        table,
-        out,
-        name,
-        rt_over_rn,
-        kt_over_kn,
-        priority,
-        tolerance,
-        iterations,
-        seed,
-        specimens,
-        threads,
-    } = args;
-    let dim = match dim {
+    let dim = match args.dim {
         2 => Dimension::D2,
         3 => Dimension::D3,
         other => return Err(AppError(format!("--dim {other}: use 2 or 3"))),
     };
-    let (r_min, r_max) = parse_radii(&radii)?;
-    let target = calibrate::parse_targets(&target)?;
+    let request = calibration_request(&args)?;
     // Without --table: the shipped table, from the source tree when run there (a sweep
     // may have renewed it), else the copy built into the binary.
-    let table = match table {
-        Some(path) => calibrate::Relationships::load(&path)?,
+    let table = match &args.table {
+        Some(path) => calibrate::Relationships::load(path)?,
         None if default_table(dim).exists() => calibrate::Relationships::load(&default_table(dim))?,
         None => calibrate::Relationships::shipped(dim),
     };
-    let mut base = match &base {
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(match dim {
+            Dimension::D2 => "calibrated_2d.ron",
+            Dimension::D3 => "calibrated_3d.ron",
+        })
+    });
+    let base = calibration_base(&args, dim, &table, &out)?;
+    // Ctrl-C ends the running verification run; the best finished one is written.
+    let (material, report) = thread_pool(args.threads)?.install(|| {
+        calibrate::calibrate(&base, &table, &request, stop, |line| println!("{line}"))
+    })?;
+    let command: Vec<String> = std::env::args().skip(1).collect();
+    let command = format!("rockcut {}", command.join(" "));
+    calibrate::write_calibration(&material, &report, &out, &command)?;
+    println!("{}", calibrate::comparison(&report));
+    println!("wrote {}", out.display());
+    if !report.converged {
+        eprintln!(
+            "warning: not every target is within {:.0} %; see the notes above",
+            100.0 * args.tolerance
+        );
+    }
+    Ok(())
+}
+
+/// The targets, ratios, priority and stopping rule of `rockcut calibrate`, checked.
+fn calibration_request(args: &CalibrateArgs) -> Result<calibrate::CalibrationRequest, AppError> {
+    if !(args.tolerance > 0.0 && args.tolerance < 1.0) || args.iterations == 0 {
+        return Err(AppError(
+            "--tolerance must lie in (0, 1) and --iterations be at least 1".into(),
+        ));
+    }
+    for (flag, value, example) in [
+        ("--rt-over-rn", args.rt_over_rn, 4.0),
+        ("--kt-over-kn", args.kt_over_kn, 0.15),
+    ] {
+        if value.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
+            return Err(AppError(format!(
+                "{flag} {}: give a positive ratio, e.g. {flag} {example}",
+                value.unwrap_or_default()
+            )));
+        }
+    }
+    Ok(calibrate::CalibrationRequest {
+        target: calibrate::parse_targets(&args.target)?,
+        rt_over_rn: args.rt_over_rn,
+        kt_over_kn: args.kt_over_kn,
+        priority: match args.priority {
+            Priority::Tensile => calibrate::StrengthPriority::Tensile,
+            Priority::Compressive => calibrate::StrengthPriority::Compressive,
+            Priority::Balanced => calibrate::StrengthPriority::Balanced,
+        },
+        tolerance: args.tolerance,
+        max_iterations: args.iterations,
+    })
+}
+
+/// The material `rockcut calibrate` starts from: `--base`, or the table's bond network and bond
+/// law, with `--moments`, the radii, seed and specimens applied, named after `out` unless
+/// `--name` is given.
+fn calibration_base(
+    args: &CalibrateArgs,
+    dim: Dimension,
+    table: &calibrate::Relationships,
+    out: &std::path::Path,
+) -> Result<rockcut::scene::material_file::RockMaterial, AppError> {
+    let (r_min, r_max) = parse_radii(&args.radii)?;
+    let mut base = match &args.base {
         Some(path) => {
             let file = MaterialFile::load(path)?;
             if file.material.dimension != dim {
@@ -759,77 +807,27 @@ fn calibrate_command(args: CalibrateArgs, stop: &'static AtomicBool) -> Result<(
             }
             file.material
         }
-        // Without a base: the table's bond network and bond law.
         None => {
-            let mut base = calibrate::default_base(dim, r_min, r_max, seed, table.bond_gap);
+            let mut base = calibrate::default_base(dim, r_min, r_max, args.seed, table.bond_gap);
             base.micro.moments = table.moments();
             base
         }
     };
-    if let Some(values) = moments {
-        base.micro.moments = Some(parse_moments(&values)?);
+    if let Some(values) = &args.moments {
+        base.micro.moments = Some(parse_moments(values)?);
     }
     LabOverrides {
         radii: Some((r_min, r_max)),
-        seed: Some(seed),
-        specimens,
+        seed: Some(args.seed),
+        specimens: args.specimens,
         ..Default::default()
     }
     .apply(&mut base, LabTest::Ucs)?;
-    let out = out.unwrap_or_else(|| {
-        PathBuf::from("runs").join(match dim {
-            Dimension::D2 => "calibrated_2d.ron",
-            Dimension::D3 => "calibrated_3d.ron",
-        })
-    });
-    base.name = name.unwrap_or_else(|| {
+    base.name = args.name.clone().unwrap_or_else(|| {
         out.file_stem()
             .map_or("calibrated".into(), |s| s.to_string_lossy().into_owned())
     });
-    if !(tolerance > 0.0 && tolerance < 1.0) || iterations == 0 {
-        return Err(AppError(
-            "--tolerance must lie in (0, 1) and --iterations be at least 1".into(),
-        ));
-    }
-    for (flag, value, example) in [
-        ("--rt-over-rn", rt_over_rn, 4.0),
-        ("--kt-over-kn", kt_over_kn, 0.15),
-    ] {
-        if value.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
-            return Err(AppError(format!(
-                "{flag} {}: give a positive ratio, e.g. {flag} {example}",
-                value.unwrap_or_default()
-            )));
-        }
-    }
-    let request = calibrate::CalibrationRequest {
-        target,
-        rt_over_rn,
-        kt_over_kn,
-        priority: match priority {
-            Priority::Tensile => calibrate::StrengthPriority::Tensile,
-            Priority::Compressive => calibrate::StrengthPriority::Compressive,
-            Priority::Balanced => calibrate::StrengthPriority::Balanced,
-        },
-        tolerance,
-        max_iterations: iterations,
-    };
-    // Ctrl-C ends the running verification run; the best finished one is written.
-    let (material, report) = thread_pool(threads)?.install(|| {
-        calibrate::calibrate(&base, &table, &request, stop, |line| println!("{line}"))
-    })?;
-    let command: Vec<String> = std::env::args().skip(1).collect();
-    let command = format!("rockcut {}", command.join(" "));
-    calibrate::write_calibration(&material, &report, &out, &command)?;
-    println!("{}", calibrate::comparison(&report));
-    println!("wrote {}", out.display());
-    if !report.converged {
-        eprintln!(
-            "warning: not every target is within {:.0} %; see the notes above",
-            100.0 * tolerance
-        );
-    }
-    Ok(())
+    Ok(base)
 }
 
 /// `rockcut assets`.

@@ -222,7 +222,7 @@ fn chromium() -> PathBuf {
                     .find(|p| p.is_file())
             })
         })
-        .expect("a headless browser: install Debian's chromium (`apt-get install chromium`); .ci/run does")
+        .expect("a headless browser: install Debian's chromium (`apt-get install chromium`); `bash .ci/test` does")
 }
 
 #[test]

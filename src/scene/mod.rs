@@ -842,7 +842,18 @@ impl SceneFile {
         Ok(())
     }
 
+    /// The checks that need the whole scene: what refers to what, and what fits which dimension.
     fn check_references(&self) -> Result<(), SceneError> {
+        self.check_specimens()?;
+        self.check_names()?;
+        self.check_tool_shapes()?;
+        self.check_walls()?;
+        self.check_output()
+    }
+
+    /// A material and a specimen at least, each specimen of a defined material and of a shape of
+    /// the scene's dimension.
+    fn check_specimens(&self) -> Result<(), SceneError> {
         let s = &self.scene;
         if s.materials.is_empty() {
             return Err(self.error_at(
@@ -895,6 +906,12 @@ impl SceneFile {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Walls and tools name output files: each name safe in a file name and its own.
+    fn check_names(&self) -> Result<(), SceneError> {
+        let s = &self.scene;
         let file_safe = |n: &str| {
             !n.is_empty()
                 && n.chars()
@@ -923,6 +940,12 @@ impl SceneFile {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// A mesh tool in 3D only, a polyline section in 2D only.
+    fn check_tool_shapes(&self) -> Result<(), SceneError> {
+        let s = &self.scene;
         for (k, t) in s.tools.iter().enumerate() {
             let fix = match (&t.shape, s.dimension) {
                 (ToolShapeSpec::Mesh { .. }, Dimension::D2) => {
@@ -937,7 +960,12 @@ impl SceneFile {
                 return Err(self.error_at("shape", s.specimens.len() + k, fix.into()));
             }
         }
-        for (k, w) in s.walls.iter().enumerate() {
+        Ok(())
+    }
+
+    /// Every wall faces somewhere: a nonzero normal.
+    fn check_walls(&self) -> Result<(), SceneError> {
+        for (k, w) in self.scene.walls.iter().enumerate() {
             if w.normal.length() == 0.0 {
                 return Err(self.error_at(
                     "normal",
@@ -946,8 +974,13 @@ impl SceneFile {
                 ));
             }
         }
-        let o = &s.output;
-        if o.color_by == ColorBy::Temperature && s.heat.is_none() {
+        Ok(())
+    }
+
+    /// Output intervals of a step at least, a positive skin, and a colouring the scene can give.
+    fn check_output(&self) -> Result<(), SceneError> {
+        let o = &self.scene.output;
+        if o.color_by == ColorBy::Temperature && self.scene.heat.is_none() {
             return Err(self.error_at(
                 "color_by",
                 0,
