@@ -609,17 +609,7 @@ fn lab_command(args: LabArgs, stop: &'static AtomicBool) -> Result<(), AppError>
                 progress: !quiet,
                 command_line: format!("rockcut {}", command.join(" ")),
             };
-            let outcome = thread_pool(threads)?
-                .install(|| conductivity::run_command(&cmd, &Default::default(), stop))?;
-            println!("{}", outcome.report);
-            println!("outputs in {}", outcome.out.display());
-            if outcome.calibration.as_ref().is_some_and(|c| !c.verified) {
-                eprintln!(
-                    "warning: the verification run is not within {:.0} % of the target",
-                    100.0 * conductivity::VERIFY_TOLERANCE
-                );
-            }
-            return Ok(());
+            return conductivity_command(&cmd, threads, stop);
         }
     };
     if target.is_some() || write.is_some() {
@@ -648,6 +638,25 @@ fn lab_command(args: LabArgs, stop: &'static AtomicBool) -> Result<(), AppError>
     series.write(&out)?;
     println!("{}", series.report());
     println!("outputs in {}", out.display());
+    Ok(())
+}
+
+/// `rockcut lab conductivity`.
+fn conductivity_command(
+    cmd: &conductivity::ConductivityCommand,
+    threads: Option<usize>,
+    stop: &'static AtomicBool,
+) -> Result<(), AppError> {
+    let outcome = thread_pool(threads)?
+        .install(|| conductivity::run_command(cmd, &Default::default(), stop))?;
+    println!("{}", outcome.report);
+    println!("outputs in {}", outcome.out.display());
+    if outcome.calibration.as_ref().is_some_and(|c| !c.verified) {
+        eprintln!(
+            "warning: the verification run is not within {:.0} % of the target",
+            100.0 * conductivity::VERIFY_TOLERANCE
+        );
+    }
     Ok(())
 }
 

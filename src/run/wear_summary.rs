@@ -77,7 +77,7 @@ pub struct WearPattern {
 }
 
 /// The fraction of the deepest wear below which a vertex counts as unworn in the worn area.
-const VISIBLE_DEPTH: f64 = 0.05;
+pub const VISIBLE_DEPTH: f64 = 0.05;
 
 impl WearPattern {
     fn of(surface: &ToolSurface, wear: &ToolWear) -> Option<Self> {

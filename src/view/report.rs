@@ -1050,7 +1050,8 @@ fn wear_map(name: &str, c: &Columns) -> String {
         .collect();
     // Framed on the worn vertices (a disc's worn arc, a pick's tip), with the unworn surface
     // around them; the whole surface when nothing has worn.
-    let worn: Vec<&(f64, f64, f64)> = pts.iter().filter(|p| p.2 > 0.05 * deepest).collect();
+    let visible = crate::run::wear_summary::VISIBLE_DEPTH * deepest;
+    let worn: Vec<&(f64, f64, f64)> = pts.iter().filter(|p| p.2 > visible).collect();
     let framed: Vec<&(f64, f64, f64)> = if worn.is_empty() {
         pts.iter().collect()
     } else {
