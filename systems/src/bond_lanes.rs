@@ -14,7 +14,7 @@
 use glam::DVec3;
 use wide::{f64x4, CmpGt};
 
-use crate::bond_moments::MomentChunk;
+use crate::bond_moments::{BondSection, MomentChunk};
 use crate::bonds::{Bond, BondLaw};
 use crate::dim::{Dim, Planar, Spatial};
 use crate::interaction::PairForce;
@@ -79,6 +79,30 @@ impl Vec4 {
         } else {
             xy + self.z * b.z
         }
+    }
+
+    #[inline(always)]
+    fn plus(self, b: Self) -> Self {
+        Self {
+            x: self.x + b.x,
+            y: self.y + b.y,
+            z: self.z + b.z,
+        }
+    }
+
+    #[inline(always)]
+    fn minus(self, b: Self) -> Self {
+        Self {
+            x: self.x - b.x,
+            y: self.y - b.y,
+            z: self.z - b.z,
+        }
+    }
+
+    /// |v| over all three components, as `DVec3::length`.
+    #[inline(always)]
+    fn length(self) -> f64x4 {
+        (self.x * self.x + self.y * self.y + self.z * self.z).sqrt()
     }
 
     #[inline(always)]
@@ -357,13 +381,8 @@ fn moment_four<D: Dim>(
     dt: f64x4,
     holds: [bool; 4],
 ) -> [bool; 4] {
-    let section = |f: fn(&crate::bond_moments::BondSection) -> f64| {
-        f64x4::from([
-            f(&m.sections[0]),
-            f(&m.sections[1]),
-            f(&m.sections[2]),
-            f(&m.sections[3]),
-        ])
+    let section = |f: fn(&BondSection) -> f64| {
+        f64x4::from(std::array::from_fn::<f64, 4, _>(|k| f(&m.sections[k])))
     };
     let BondFrame {
         axis,
@@ -376,51 +395,32 @@ fn moment_four<D: Dim>(
         y: axis.y / distance,
         z: axis.z / distance,
     };
+    let turn = |w_i: f64x4, w_j: f64x4| (w_j - w_i) * dt;
     // Dim::about_normal: a disc turns about z only.
-    let spin = if D::PLANAR {
-        Vec4 {
-            x: f64x4::ZERO,
-            y: f64x4::ZERO,
-            z: (q.wj.z - q.wi.z) * dt,
-        }
-    } else {
-        Vec4 {
-            x: (q.wj.x - q.wi.x) * dt,
-            y: (q.wj.y - q.wi.y) * dt,
-            z: (q.wj.z - q.wi.z) * dt,
-        }
+    let spin = Vec4 {
+        x: if D::PLANAR {
+            f64x4::ZERO
+        } else {
+            turn(q.wi.x, q.wj.x)
+        },
+        y: if D::PLANAR {
+            f64x4::ZERO
+        } else {
+            turn(q.wi.y, q.wj.y)
+        },
+        z: turn(q.wi.z, q.wj.z),
     };
-    let bending = Vec4::of(m.bending);
-    let twist = f64x4::from([m.twist[0], m.twist[1], m.twist[2], m.twist[3]]);
-    let twist = twist + spin.dot::<D>(normal);
-    let turned = Vec4 {
-        x: bending.x + spin.x,
-        y: bending.y + spin.y,
-        z: bending.z + spin.z,
-    };
-    let along = turned.dot::<D>(normal);
-    let bending = Vec4 {
-        x: turned.x - normal.x * along,
-        y: turned.y - normal.y * along,
-        z: turned.z - normal.z * along,
-    };
+    let twist =
+        f64x4::from(std::array::from_fn::<f64, 4, _>(|k| m.twist[k])) + spin.dot::<D>(normal);
+    let turned = Vec4::of(m.bending).plus(spin);
+    let bending = turned.minus(normal.scaled(turned.dot::<D>(normal)));
     let bending_moment = bending.scaled(section(|s| s.bending_stiffness));
     let twisting_moment = twist * section(|s| s.twisting_stiffness);
-    let tensile = normal_force
-        + (bending_moment.x * bending_moment.x
-            + bending_moment.y * bending_moment.y
-            + bending_moment.z * bending_moment.z)
-            .sqrt()
-            * section(|s| s.bending_lever);
+    let tensile = normal_force + bending_moment.length() * section(|s| s.bending_lever);
     let shear_stress =
         g.kt * shear.dot::<D>(shear).sqrt() + twisting_moment.abs() * section(|s| s.twisting_lever);
     let breaks = (tensile.cmp_gt(g.rn) | shear_stress.cmp_gt(g.rt)).move_mask();
-    let twisted = normal.scaled(twisting_moment);
-    let on_i = Vec4 {
-        x: bending_moment.x + twisted.x,
-        y: bending_moment.y + twisted.y,
-        z: bending_moment.z + twisted.z,
-    };
+    let on_i = bending_moment.plus(normal.scaled(twisting_moment));
     let (bending, twist, on_i) = (bending.lanes(), twist.to_array(), on_i.lanes());
     let mut still = holds;
     for k in 0..4 {
