@@ -305,7 +305,7 @@ fn every_shipped_scene_and_material_file_reads() {
             if path.extension().is_some_and(|e| e == "ron") {
                 let text = std::fs::read_to_string(&path).unwrap();
                 if text.contains("ToolMaterial(") {
-                    rockcut::scene::heat_section::ToolMaterial::load(&path)
+                    rockcut::scene::tool_material::ToolMaterial::load(&path)
                         .unwrap_or_else(|e| panic!("{e}"));
                 } else if text.contains("RockMaterial(") {
                     rockcut::scene::material_file::MaterialFile::load(&path)

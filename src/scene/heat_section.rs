@@ -1,7 +1,8 @@
-//! The thermal model's side of a scene: the `heat` section, the rocks' `thermal` properties
-//! and the tools' thermal material files, checked with errors that name the file, the place
-//! and the fix, and turned into the [`HeatPlugin`] of `rockcut_systems::heat`. A scene without
-//! a `heat` section runs without the thermal model. Fields and units: `scenes/README.md`.
+//! The thermal model's side of a scene: the `heat` section and the rocks' `thermal` properties,
+//! checked with errors that name the file, the place and the fix, and turned into the
+//! [`HeatPlugin`] of `rockcut_systems::heat`. The tools' material files are
+//! [`crate::scene::tool_material`]. A scene without a `heat` section runs without the thermal
+//! model. Fields and units: `scenes/README.md`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -14,9 +15,8 @@ use rockcut_systems::heat::{
 };
 use rockcut_systems::Simulation;
 
-use crate::scene::{
-    parse_ron, read_text, NonNegative, Positive, SafetyFactor, SceneError, SceneFile, UnitFraction,
-};
+use crate::scene::tool_material::{TipSpec, ToolMaterial};
+use crate::scene::{NonNegative, Positive, SafetyFactor, SceneError, SceneFile, UnitFraction};
 
 /// A rock's thermal properties (a material file's or an inline material's `thermal`).
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
@@ -34,34 +34,6 @@ pub struct RockThermalSpec {
 
 fn unit() -> Positive {
     Positive(1.0)
-}
-
-/// A tool material file (`scenes/materials/tools/`).
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ToolMaterial {
-    pub name: String,
-    /// kg/m³
-    pub density: Positive,
-    pub conductivity_w_per_m_k: Positive,
-    pub specific_heat_j_per_kg_k: Positive,
-    /// Archard wear data, needed when the scene has a `wear` section.
-    #[serde(default)]
-    pub wear: Option<crate::scene::wear_section::WearData>,
-}
-
-impl ToolMaterial {
-    pub fn load(path: &Path) -> Result<Self, SceneError> {
-        parse_ron(path, &read_text(path, "tool material file")?)
-    }
-
-    pub fn solid(&self) -> ThermalSolid {
-        ThermalSolid {
-            density: self.density.0,
-            conductivity: self.conductivity_w_per_m_k.0,
-            specific_heat: self.specific_heat_j_per_kg_k.0,
-        }
-    }
 }
 
 /// The scene's `heat` section.
@@ -147,13 +119,6 @@ pub struct ToolHeatSpec {
     /// Spacing of the thermal nodes (m); default the smallest particle diameter.
     #[serde(default)]
     pub node_spacing: Option<Positive>,
-}
-
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TipSpec {
-    pub material: String,
-    pub length: Positive,
 }
 
 impl HeatSection {

@@ -1,47 +1,19 @@
-//! The wear model's side of a scene: the `wear` section and the tool material files' `wear`
-//! data (Archard constant, hardness against temperature), checked with errors that name the
-//! file, the place and the fix, and turned into the [`WearPlugin`] of
-//! `rockcut_systems::wear`. A scene without a `wear` section runs without wear. Fields and
-//! units: `scenes/README.md`.
+//! The wear model's side of a scene: the `wear` section, checked with errors that name the file,
+//! the place and the fix, and turned into the [`WearPlugin`] of `rockcut_systems::wear`. The
+//! tools' Archard data (constant, hardness against temperature) are in their material files,
+//! [`crate::scene::tool_material`]. A scene without a `wear` section runs without wear. Fields
+//! and units: `scenes/README.md`.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use serde::Deserialize;
 
-use rockcut_systems::wear::{
-    HardnessCurve, ReshapeRule, ToolWearMaterials, WearMaterial, WearParameters, WearPlugin,
-    PA_PER_HV,
-};
+use rockcut_systems::wear::{ReshapeRule, ToolWearMaterials, WearParameters, WearPlugin};
 use rockcut_systems::Simulation;
 
-use crate::scene::heat_section::{TipSpec, ToolMaterial};
+use crate::scene::tool_material::{TipSpec, ToolMaterial};
 use crate::scene::{Positive, SceneError, SceneFile, UnitFraction};
-
-/// A tool material file's `wear` data.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct WearData {
-    /// Archard's dimensionless wear constant k (eq 5): about 1e-2–1e-1 for two-body abrasion,
-    /// 1e-3–1e-2 three-body, 1e-7–1e-3 adhesive.
-    pub coefficient: Positive,
-    /// Vickers hardness against temperature: (°C, HV) in ascending temperature.
-    pub hardness_hv: Vec<(f64, f64)>,
-}
-
-impl WearData {
-    pub fn material(&self) -> Result<WearMaterial, String> {
-        let points = self
-            .hardness_hv
-            .iter()
-            .map(|&(t, hv)| (t, hv * PA_PER_HV))
-            .collect();
-        Ok(WearMaterial {
-            coefficient: self.coefficient.0,
-            hardness: HardnessCurve::new(points)?,
-        })
-    }
-}
 
 /// The scene's `wear` section.
 #[derive(Clone, Debug, Deserialize)]
