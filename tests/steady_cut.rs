@@ -5,7 +5,7 @@
 use glam::DVec3;
 use rockcut::run::output::{ToolForceSummary, ToolSeries, WallSeries};
 use rockcut::run::steady_cut::SteadyRule;
-use rockcut::scene::setup::ToolFrame;
+use rockcut::scene::tool_frame::ToolFrame;
 use rockcut_systems::tools::ToolLoad;
 
 const SPEED: f64 = 2.0;

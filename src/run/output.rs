@@ -16,7 +16,7 @@ use rockcut_systems::tools::{Tool, ToolLoad, ToolOrder};
 use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
 
 use crate::run::steady_cut::{lowpass, phases, ForceStats, Sample, SteadyRule};
-use crate::scene::setup::ToolFrame;
+use crate::scene::tool_frame::ToolFrame;
 
 /// What `rockcut run` writes into a run folder, by name or by extension.
 const RUN_OUTPUT_NAMES: [&str; 5] = [
