@@ -266,21 +266,14 @@ pub fn spatial_four(
         z: u_z - n_z * along,
     };
     let (t_x, t_y, t_z) = (g.kt * shear.x, g.kt * shear.y, g.kt * shear.z);
-    let mut holds = g.holds(distance, normal_force, t_x * t_x + t_y * t_y + t_z * t_z);
-    if let Some(m) = moments {
-        let axis = Vec4 {
-            x: d_x,
-            y: d_y,
-            z: d_z,
-        };
-        let frame = BondFrame {
-            axis,
-            distance,
-            normal_force,
-            shear,
-        };
-        holds = moment_four::<Spatial>(&q, &g, frame, m, dt, holds);
-    }
+    let holds = g.holds(distance, normal_force, t_x * t_x + t_y * t_y + t_z * t_z);
+    let axis = Vec4 {
+        x: d_x,
+        y: d_y,
+        z: d_z,
+    };
+    let frame = (axis, distance, normal_force, shear);
+    let holds = moment_four::<Spatial>((&q, &g), frame, moments, dt, holds);
     // intact_bond without dashpots: the normal one's 0·u̇n and the tangential one's zero added.
     let normal_velocity = rv_x * n_x + rv_y * n_y + rv_z * n_z;
     let f_n = normal_force + f64x4::ZERO * normal_velocity;
@@ -328,21 +321,14 @@ pub fn planar_four(
         z: f64x4::ZERO,
     };
     let (t_x, t_y) = (g.kt * shear.x, g.kt * shear.y);
-    let mut holds = g.holds(distance, normal_force, t_x * t_x + t_y * t_y);
-    if let Some(m) = moments {
-        let axis = Vec4 {
-            x: d_x,
-            y: d_y,
-            z: f64x4::ZERO,
-        };
-        let frame = BondFrame {
-            axis,
-            distance,
-            normal_force,
-            shear,
-        };
-        holds = moment_four::<Planar>(&q, &g, frame, m, dt, holds);
-    }
+    let holds = g.holds(distance, normal_force, t_x * t_x + t_y * t_y);
+    let axis = Vec4 {
+        x: d_x,
+        y: d_y,
+        z: f64x4::ZERO,
+    };
+    let frame = (axis, distance, normal_force, shear);
+    let holds = moment_four::<Planar>((&q, &g), frame, moments, dt, holds);
     let normal_velocity = rv_x * n_x + rv_y * n_y;
     let f_n = normal_force + f64x4::ZERO * normal_velocity;
     let (t_x, t_y) = (t_x + f64x4::ZERO, t_y + f64x4::ZERO);
@@ -361,35 +347,26 @@ pub fn planar_four(
 
 /// What the moment step takes from the force law's lanes: the bond axis x_j − x_i (in the
 /// plane for discs) and its length, eq (1)'s normal force, and the new shear displacement.
-struct BondFrame {
-    axis: Vec4,
-    distance: f64x4,
-    normal_force: f64x4,
-    shear: Vec4,
-}
+type BondFrame = (Vec4, f64x4, f64x4, Vec4);
 
 /// The moment step of [`crate::bond_moments`] (its `moment_step`, operation for operation) for
 /// the lanes whose force law `holds`: turns each bond by (ω_j − ω_i)·Δt, keeps the bending in
 /// the cross-section, and tests the combined stresses. Writes the new rotation and moment of
-/// the lanes that still hold into `m`, and returns which those are.
+/// the lanes that still hold into `moments`, and returns which those are (`holds` itself when
+/// the bonds carry no moments).
 #[inline(always)]
 fn moment_four<D: Dim>(
-    q: &Pair4,
-    g: &Gathered,
+    (q, g): (&Pair4, &Gathered),
     frame: BondFrame,
-    m: &mut MomentChunk<'_>,
+    moments: Option<&mut MomentChunk<'_>>,
     dt: f64x4,
     holds: [bool; 4],
 ) -> [bool; 4] {
+    let Some(m) = moments else { return holds };
     let section = |f: fn(&BondSection) -> f64| {
         f64x4::from(std::array::from_fn::<f64, 4, _>(|k| f(&m.sections[k])))
     };
-    let BondFrame {
-        axis,
-        distance,
-        normal_force,
-        shear,
-    } = frame;
+    let (axis, distance, normal_force, shear) = frame;
     let normal = Vec4 {
         x: axis.x / distance,
         y: axis.y / distance,
