@@ -36,11 +36,19 @@ fn the_bench_times_a_wearing_scene_by_stage_and_against_the_sharp_tool() {
             .iter()
             .map(|s| s["ms_per_step"].as_f64().unwrap())
             .sum();
-        // The stages add up to the step, less the marks' own time and the best-batch choice.
-        let step = row["ms_per_step"].as_f64().unwrap();
+        // The stages add up to the steps they timed, less what runs between the marks of one
+        // step and the next; the best batch is no slower than the mean.
+        let (best, mean) = (
+            row["ms_per_step"].as_f64().unwrap(),
+            row["mean_ms_per_step"].as_f64().unwrap(),
+        );
         assert!(
-            total > 0.5 * step && total < 2.0 * step,
-            "stages {total} ms against {step} ms a step"
+            total > 0.7 * mean && total < 1.05 * mean,
+            "stages {total} ms against {mean} ms a step over the same steps"
+        );
+        assert!(
+            best <= mean * (1.0 + 1e-9),
+            "best batch {best} ms, mean {mean} ms"
         );
     }
     let reshape = |r: &serde_json::Value| {

@@ -47,6 +47,9 @@ pub struct BenchRow {
     /// Steps timed (best of five batches of a fifth each).
     pub steps: usize,
     pub ms_per_step: f64,
+    /// The time per step over every step taken, the warm-up and the slower batches included:
+    /// the steps the stage times cover.
+    pub mean_ms_per_step: f64,
     pub particle_steps_per_s: f64,
     /// Intact bonds × steps per second.
     pub bond_steps_per_s: f64,
@@ -138,11 +141,25 @@ fn with_moments(setup: &AssemblySetup, ratio: f64) -> Simulation {
 /// Steps per second of `sim`: the best of five batches of `steps`/5 steps after a short
 /// warm-up, since the rate on a shared machine varies from batch to batch.
 fn steps_per_second(sim: &mut Simulation, steps: usize) -> f64 {
-    for _ in 0..5 {
+    timed_steps(sim, steps).best
+}
+
+/// The rates of [`steps_per_second`]'s batches.
+struct StepRates {
+    /// The best batch's steps per second.
+    best: f64,
+    /// Steps per second over every step taken, the warm-up included.
+    mean: f64,
+}
+
+fn timed_steps(sim: &mut Simulation, steps: usize) -> StepRates {
+    let started = Instant::now();
+    const WARM_UP: usize = 5;
+    for _ in 0..WARM_UP {
         sim.step();
     }
     let batch = (steps / 5).max(1);
-    (0..5)
+    let best = (0..5)
         .map(|_| {
             let started = Instant::now();
             for _ in 0..batch {
@@ -150,7 +167,9 @@ fn steps_per_second(sim: &mut Simulation, steps: usize) -> f64 {
             }
             batch as f64 / started.elapsed().as_secs_f64()
         })
-        .fold(0.0, f64::max)
+        .fold(0.0, f64::max);
+    let mean = (WARM_UP + 5 * batch) as f64 / started.elapsed().as_secs_f64();
+    StepRates { best, mean }
 }
 
 fn pool(threads: usize) -> Result<rayon::ThreadPool, AppError> {
@@ -171,7 +190,8 @@ fn measure(
 ) -> Result<BenchRow, AppError> {
     let particles = sim.particles().len();
     let dim = sim.world.resource::<Dimension>().spatial_dims() as u8;
-    let sps = pool(threads)?.install(|| steps_per_second(sim, steps));
+    let rates = pool(threads)?.install(|| timed_steps(sim, steps));
+    let sps = rates.best;
     let intact = sim.bonds().intact_count();
     Ok(BenchRow {
         case: case.into(),
@@ -183,6 +203,7 @@ fn measure(
         threads,
         steps: 5 * (steps / 5).max(1),
         ms_per_step: 1e3 / sps,
+        mean_ms_per_step: 1e3 / rates.mean,
         particle_steps_per_s: sps * particles as f64,
         bond_steps_per_s: sps * intact as f64,
         physics,
