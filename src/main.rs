@@ -363,7 +363,8 @@ struct BenchArgs {
     /// reshapes and neighbour-list rebuilds).
     #[arg(long, default_value_t = 1000)]
     scene_steps: usize,
-    /// Also measure the cost of a tool, of heat and of Rerun logging on the block.
+    /// Also measure the cost of a tool, of heat and of Rerun logging on the block, and of
+    /// checkpoints on a cut.
     #[arg(long)]
     overheads: bool,
     /// Also time each block with bonds carrying moments of these radius ratios (e.g. 1.0).

@@ -102,7 +102,8 @@ fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
 }
 
-/// The run's outputs that must not depend on how it was run: its CSVs and its state digest.
+/// The run's outputs that must not depend on how it was run: its CSVs, its state digest and its
+/// tools' summaries.
 fn results(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
         .unwrap()
@@ -117,6 +118,8 @@ fn results(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let s = summary(dir);
     files.push(("digest".into(), s["state_digest"].to_string().into_bytes()));
     files.push(("steps".into(), s["steps"].to_string().into_bytes()));
+    // The steady-cut figures come from the histories, which a resume reads back from the CSVs.
+    files.push(("tools".into(), s["tools"].to_string().into_bytes()));
     files
 }
 

@@ -2,6 +2,7 @@
 //! sizes, bond networks and thread counts) and of the shipped cutting scenes, packing times, and
 //! the cost of a tool, of heat, of wear and of Rerun logging, with each scene's time per stage.
 
+mod checkpoint_cost;
 mod stage_profile;
 
 use std::path::{Path, PathBuf};
@@ -70,7 +71,7 @@ pub struct BenchPlan {
     pub scenes: Vec<PathBuf>,
     /// Steps timed per scene row.
     pub scene_steps: usize,
-    /// Also measure the cost of a tool, heat and Rerun logging (a few minutes more).
+    /// Also measure the cost of a tool, heat, Rerun logging and checkpoints (a few minutes more).
     pub overheads: bool,
     /// Radius ratios of bond moments to time each block with, besides the paper's bond law.
     pub moments: Vec<f64>,
@@ -320,6 +321,9 @@ pub fn run(plan: &BenchPlan, json: bool) -> Result<(), AppError> {
     }
     if plan.overheads {
         say(rerun_overhead()?);
+        if let Some(note) = checkpoint_cost::checkpoint_overhead(most)? {
+            say(note);
+        }
     }
     if json {
         println!(

@@ -19,7 +19,7 @@ use crate::run::RunOptions;
 /// The checkpoint's file name in a run folder.
 pub const CHECKPOINT_NAME: &str = "checkpoint.rcp";
 /// Raised whenever the layout of [`CheckpointFile`] or of any saved component changes.
-pub const CHECKPOINT_FORMAT: u32 = 2;
+pub const CHECKPOINT_FORMAT: u32 = 3;
 const MAGIC: &[u8] = b"rockcut checkpoint\n";
 
 /// How often a run saves its state: every so many steps or every so much wall-clock time.

@@ -11,6 +11,7 @@ use rockcut_systems::params::SimClock;
 use rockcut_systems::tools::{Tool, ToolOrder};
 use rockcut_systems::Simulation;
 
+use crate::run::csv_log::{header, CsvLog, Logs};
 use crate::run::horizon_output::{Horizons, ToolHorizonSummary};
 use crate::view::plot::{LinePlot, Series};
 
@@ -20,7 +21,7 @@ use crate::view::plot::{LinePlot, Series};
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct ToolTemperatures {
     pub name: String,
-    pub rows: Vec<[f64; 5]>,
+    pub rows: CsvLog<5>,
 }
 
 /// Temperatures sampled every `interval` steps (Output stage).
@@ -29,7 +30,7 @@ pub struct TemperatureHistory {
     pub interval: u64,
     pub tools: Vec<ToolTemperatures>,
     /// t (s), rock peak and capacity-weighted mean (°C).
-    pub rock: Vec<[f64; 3]>,
+    pub rock: CsvLog<3>,
 }
 
 impl TemperatureHistory {
@@ -37,30 +38,28 @@ impl TemperatureHistory {
         Self {
             interval,
             tools: Vec::new(),
-            rock: Vec::new(),
+            rock: CsvLog::default(),
         }
     }
 
-    /// Every file of the history: (file name, contents).
-    pub fn files(&self) -> Vec<(String, Vec<u8>)> {
-        let mut out = Vec::new();
-        for t in &self.tools {
-            let mut csv = String::from("t,peak_c,mean_c,contact_peak_c,received_j\n");
-            for r in &t.rows {
-                csv.push_str(&format!(
-                    "{:.9e},{:.6},{:.6},{:.6},{:.9e}\n",
-                    r[0], r[1], r[2], r[3], r[4]
-                ));
-            }
-            out.push((format!("temperature_{}.csv", t.name), csv.into_bytes()));
-            out.push((format!("temperature_{}.png", t.name), self.plot(t).png()));
+    /// `temperature_<tool>.csv` of every tool and `temperature_rock.csv`.
+    pub fn logs(&mut self) -> Logs<'_> {
+        let mut out: Logs = Vec::new();
+        for t in &mut self.tools {
+            let columns = header(&["t", "peak_c", "mean_c", "contact_peak_c", "received_j"]);
+            out.push((format!("temperature_{}.csv", t.name), columns, &mut t.rows));
         }
-        let mut csv = String::from("t,peak_c,mean_c\n");
-        for r in &self.rock {
-            csv.push_str(&format!("{:.9e},{:.6},{:.6}\n", r[0], r[1], r[2]));
-        }
-        out.push(("temperature_rock.csv".into(), csv.into_bytes()));
+        let columns = header(&["t", "peak_c", "mean_c"]);
+        out.push(("temperature_rock.csv".into(), columns, &mut self.rock));
         out
+    }
+
+    /// `temperature_<tool>.png` of every tool: (file name, contents).
+    pub fn plots(&self) -> Vec<(String, Vec<u8>)> {
+        self.tools
+            .iter()
+            .map(|t| (format!("temperature_{}.png", t.name), self.plot(t).png()))
+            .collect()
     }
 
     fn plot(&self, t: &ToolTemperatures) -> LinePlot {
@@ -120,7 +119,7 @@ pub fn record_temperatures(
             .iter()
             .map(|(tool, _)| ToolTemperatures {
                 name: tool.name.clone(),
-                rows: Vec::new(),
+                rows: CsvLog::default(),
             })
             .collect();
     }

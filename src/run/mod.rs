@@ -3,6 +3,7 @@
 
 pub mod blocking;
 pub mod checkpoint_file;
+pub mod csv_log;
 pub mod element_output;
 pub mod heat_output;
 pub mod horizon_output;
@@ -28,6 +29,7 @@ use crate::error::{io_error, AppError};
 use crate::files::write_atomic;
 use crate::progress::Progress;
 use crate::run::checkpoint_file::{CheckpointEvery, CheckpointFile, CHECKPOINT_NAME};
+use crate::run::csv_log::{flush_all, reload_all};
 use crate::run::element_output::log_element_tools_to_rerun;
 use crate::run::heat_output::{record_temperatures, HeatSummary, TemperatureHistory};
 use crate::run::output::{
@@ -169,6 +171,7 @@ pub fn resume_run(dir: &Path, progress: bool, stop: &AtomicBool) -> Result<RunSu
     run.sim
         .restore(&checkpoint.state)
         .map_err(|e| AppError(format!("{}: {e}", dir.join(CHECKPOINT_NAME).display())))?;
+    run.reload_histories()?;
     run.attach_outputs()?;
     run.go(stop)
 }
@@ -355,10 +358,10 @@ impl<'a> Run<'a> {
                 every.is_due(last_checkpoint.0.elapsed(), step - last_checkpoint.1)
             });
             if due {
-                let seconds = started.elapsed().as_secs_f64();
-                self.write_series()?;
-                self.write_summary(RunStatus::Running, seconds)?;
-                self.write_checkpoint(seconds)?;
+                // The histories' new rows, then the state: the summary and the plots wait for
+                // the next flush, so that a checkpoint costs the state and not the history.
+                self.append_histories()?;
+                self.write_checkpoint(started.elapsed().as_secs_f64())?;
                 last_checkpoint = (Instant::now(), step);
             }
         }
@@ -445,18 +448,41 @@ impl<'a> Run<'a> {
         .write(&self.opts.out)
     }
 
-    fn write_series(&self) -> Result<(), AppError> {
-        let out = &self.opts.out;
-        let history = self.sim.world.resource::<ForceHistory>();
-        for (name, contents) in history.files() {
-            let path = out.join(name);
-            write_atomic(&path, contents.as_bytes()).map_err(|e| io_error(&path, "write", e))?;
+    /// The histories' rows since the last call, appended to their CSV files.
+    fn append_histories(&mut self) -> Result<(), AppError> {
+        let (out, world) = (&self.opts.out, &mut self.sim.world);
+        flush_all(out, world.resource_mut::<ForceHistory>().logs())?;
+        if let Some(mut temperatures) = world.get_resource_mut::<TemperatureHistory>() {
+            flush_all(out, temperatures.logs())?;
         }
-        if let Some(temperatures) = self.sim.world.get_resource::<TemperatureHistory>() {
-            write_files(out, &temperatures.files())?;
+        if let Some(mut wear) = world.get_resource_mut::<WearHistory>() {
+            flush_all(out, wear.logs())?;
         }
-        if let Some(wear) = self.sim.world.get_resource::<WearHistory>() {
-            write_files(out, &wear.files())?;
+        Ok(())
+    }
+
+    /// The histories' rows that the checkpoint left out, read back from their CSV files.
+    fn reload_histories(&mut self) -> Result<(), AppError> {
+        let (out, world) = (&self.opts.out, &mut self.sim.world);
+        reload_all(out, world.resource_mut::<ForceHistory>().logs())?;
+        if let Some(mut temperatures) = world.get_resource_mut::<TemperatureHistory>() {
+            reload_all(out, temperatures.logs())?;
+        }
+        if let Some(mut wear) = world.get_resource_mut::<WearHistory>() {
+            reload_all(out, wear.logs())?;
+        }
+        Ok(())
+    }
+
+    /// The histories appended, and their plots and the energy ledger written whole.
+    fn write_series(&mut self) -> Result<(), AppError> {
+        self.append_histories()?;
+        let (out, world) = (&self.opts.out, &self.sim.world);
+        if let Some(temperatures) = world.get_resource::<TemperatureHistory>() {
+            write_files(out, &temperatures.plots())?;
+        }
+        if let Some(wear) = world.get_resource::<WearHistory>() {
+            write_files(out, &wear.plots())?;
         }
         if let Some(energy) = energy_csv(&self.sim) {
             write_files(out, &[energy])?;

@@ -15,6 +15,7 @@ use rockcut_systems::supports::{Support, SupportLoad, SupportOrder};
 use rockcut_systems::tools::{Tool, ToolLoad, ToolOrder};
 use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
 
+use crate::run::csv_log::{header, CsvLog, Log, Logs};
 use crate::run::steady_cut::{lowpass, phases, ForceStats, Sample, SteadyRule};
 use crate::scene::tool_frame::ToolFrame;
 
@@ -85,7 +86,15 @@ pub fn state_digest(particles: &Particles) -> String {
 pub struct WallSeries {
     pub name: String,
     pub normal: DVec3,
-    pub rows: Vec<[f64; 7]>,
+    pub rows: CsvLog<7>,
+}
+
+impl WallSeries {
+    /// `forces_<name>.csv`.
+    fn log(&mut self) -> Log<'_> {
+        let columns = header(&["t", "fx", "fy", "fz", "mx", "my", "mz"]);
+        (format!("forces_{}.csv", self.name), columns, &mut self.rows)
+    }
 }
 
 /// One tool's force history: the global rows as for a wall, and the force in the tool's frame.
@@ -94,7 +103,7 @@ pub struct ToolSeries {
     pub series: WallSeries,
     pub frame: ToolFrame,
     /// Rows of t, the three frame components (N), the tool's travel (m) and its contact count.
-    pub frame_rows: Vec<[f64; 6]>,
+    pub frame_rows: CsvLog<6>,
     /// Where the tool's reference point was at the last sample.
     pub last_position: Option<DVec3>,
 }
@@ -136,49 +145,27 @@ impl ForceHistory {
                 .map(|frame| ToolSeries {
                     series: WallSeries::default(),
                     frame,
-                    frame_rows: Vec::new(),
+                    frame_rows: CsvLog::default(),
                     last_position: None,
                 })
                 .collect(),
         }
     }
 
-    /// Every CSV file of the history: (file name, contents).
-    pub fn files(&self) -> Vec<(String, String)> {
-        let mut out: Vec<(String, String)> = self
-            .walls
-            .iter()
-            .chain(self.tools.iter().map(|t| &t.series))
-            .chain(&self.supports)
-            .map(|s| (Self::csv_name(s), Self::csv(s)))
-            .collect();
-        for t in &self.tools {
+    /// Each CSV file of the history: `forces_<name>.csv` of every wall, tool and support, and
+    /// `forces_<tool>_tool_frame.csv`.
+    pub fn logs(&mut self) -> Logs<'_> {
+        let global = WallSeries::log;
+        let mut out: Logs = self.walls.iter_mut().map(global).collect();
+        for t in &mut self.tools {
             let [a, b, c] = &t.frame.labels;
-            let mut s = format!("t,{a},{b},{c},travel_m,contacts\n");
-            for r in &t.frame_rows {
-                s.push_str(&format!(
-                    "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{}\n",
-                    r[0], r[1], r[2], r[3], r[4], r[5]
-                ));
-            }
-            out.push((format!("forces_{}_tool_frame.csv", t.series.name), s));
+            let columns = header(&["t", a, b, c, "travel_m", "contacts"]);
+            let name = format!("forces_{}_tool_frame.csv", t.series.name);
+            out.push((name, columns, &mut t.frame_rows));
+            out.push(global(&mut t.series));
         }
+        out.extend(self.supports.iter_mut().map(global));
         out
-    }
-
-    pub fn csv(series: &WallSeries) -> String {
-        let mut s = String::from("t,fx,fy,fz,mx,my,mz\n");
-        for r in &series.rows {
-            let cells: Vec<String> = r.iter().map(|v| format!("{v:.9e}")).collect();
-            s.push_str(&cells.join(","));
-            s.push('\n');
-        }
-        s
-    }
-
-    /// File name of a wall's CSV series.
-    pub fn csv_name(series: &WallSeries) -> String {
-        format!("forces_{}.csv", series.name)
     }
 }
 
@@ -224,7 +211,7 @@ pub fn record_forces(
             .map(|(w, _)| WallSeries {
                 name: w.name.clone(),
                 normal: w.normal,
-                rows: Vec::new(),
+                rows: CsvLog::default(),
             })
             .collect();
     }
@@ -246,7 +233,7 @@ pub fn record_forces(
             .map(|(s, _)| WallSeries {
                 name: s.name.clone(),
                 normal: DVec3::ZERO,
-                rows: Vec::new(),
+                rows: CsvLog::default(),
             })
             .collect();
     }

@@ -12,6 +12,7 @@ use rockcut_systems::tools::{Tool, ToolFacets, ToolOrder};
 use rockcut_systems::wear::{ElementWear, ToolWear};
 use rockcut_systems::Simulation;
 
+use crate::run::csv_log::{header, CsvLog, Logs};
 use crate::run::element_output::worn_elements_csv;
 use crate::scene::mesh_io::{obj_text, stl_bytes};
 use crate::view::plot::{LinePlot, Series, PLOT_ASPECT};
@@ -21,7 +22,7 @@ use crate::view::plot::{LinePlot, Series, PLOT_ASPECT};
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct ToolWearHistory {
     pub name: String,
-    pub rows: Vec<[f64; 5]>,
+    pub rows: CsvLog<5>,
 }
 
 /// Wear sampled every `interval` steps (Output stage).
@@ -39,19 +40,31 @@ impl WearHistory {
         }
     }
 
-    /// `wear_<tool>.csv` and `wear_<tool>.png` of every tool.
-    pub fn files(&self) -> Vec<(String, Vec<u8>)> {
+    /// `wear_<tool>.csv` of every tool.
+    pub fn logs(&mut self) -> Logs<'_> {
+        let columns = header(&[
+            "t",
+            "worn_volume_m3",
+            "removed_volume_m3",
+            "max_depth_m",
+            "elements_removed",
+        ]);
+        self.tools
+            .iter_mut()
+            .map(|t| {
+                (
+                    format!("wear_{}.csv", t.name),
+                    columns.clone(),
+                    &mut t.rows as _,
+                )
+            })
+            .collect()
+    }
+
+    /// `wear_<tool>.png` of every tool: (file name, contents).
+    pub fn plots(&self) -> Vec<(String, Vec<u8>)> {
         let mut out = Vec::new();
         for t in &self.tools {
-            let mut csv =
-                String::from("t,worn_volume_m3,removed_volume_m3,max_depth_m,elements_removed\n");
-            for r in &t.rows {
-                csv.push_str(&format!(
-                    "{:.9e},{:.9e},{:.9e},{:.9e},{}\n",
-                    r[0], r[1], r[2], r[3], r[4]
-                ));
-            }
-            out.push((format!("wear_{}.csv", t.name), csv.into_bytes()));
             let plot = LinePlot {
                 title: format!("tool {} wear", t.name),
                 x_label: "time (ms)".into(),
@@ -103,7 +116,7 @@ pub fn record_wear(
         if history.tools.len() <= k {
             history.tools.push(ToolWearHistory {
                 name: tool.name.clone(),
-                rows: Vec::new(),
+                rows: CsvLog::default(),
             });
         }
         history.tools[k]
