@@ -142,11 +142,17 @@ fn a_tool_that_never_touches_the_rock_has_no_engagement() {
 fn a_stretch_in_air_is_measured_and_widens_the_mean_s_error() {
     let mut series = history(0.080);
     let (gap_from, gap_to) = (0.030, 0.040);
-    for r in &mut series.frame_rows {
-        if (gap_from..gap_to).contains(&r[4]) {
-            (r[1], r[2], r[5]) = (0.0, 0.0, 0.0);
-        }
-    }
+    series.frame_rows = series
+        .frame_rows
+        .iter()
+        .map(|&r| {
+            if (gap_from..gap_to).contains(&r[4]) {
+                [r[0], 0.0, 0.0, r[3], r[4], 0.0]
+            } else {
+                r
+            }
+        })
+        .collect();
     let summary = ToolForceSummary::of(&series, &load(1.0), &RULE);
     let e = summary.engagement.unwrap();
     assert!((e.longest_gap_m - (gap_to - gap_from)).abs() < 2.0 * SPEED * DT);

@@ -39,6 +39,16 @@ impl<const K: usize> CsvLog<K> {
     }
 }
 
+/// A log of rows none of which is in a file yet.
+impl<const K: usize> FromIterator<[f64; K]> for CsvLog<K> {
+    fn from_iter<I: IntoIterator<Item = [f64; K]>>(rows: I) -> Self {
+        Self {
+            rows: rows.into_iter().collect(),
+            ..Self::default()
+        }
+    }
+}
+
 /// A history file: its name, its header and its log.
 pub type Log<'a> = (String, Vec<String>, &'a mut dyn HistoryFile);
 /// A history's files: what a history lists for [`flush_all`] and [`reload_all`].
