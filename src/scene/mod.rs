@@ -12,6 +12,7 @@ pub mod mesh_io;
 pub mod packing_file;
 pub mod setup;
 pub mod supports_section;
+pub mod tool_build;
 pub mod tool_frame;
 pub mod tool_material;
 pub mod tool_shapes;
