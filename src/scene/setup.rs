@@ -61,19 +61,95 @@ pub fn simulation(setup: AssemblySetup, bond_plugins: BondPlugins) -> Simulation
     sim
 }
 
+/// The scene's rock packed and bonded, its supports, walls and tools built and its time step
+/// chosen; refusals name their place in the scene file.
 pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
     let scene = &file.scene;
     let dim = scene.dimension;
     let material_names: Vec<String> = scene.materials.keys().cloned().collect();
     let materials = Materials::new(scene.materials.values().map(|m| m.to_material()).collect());
+    let rock = pack_specimens(file, &material_names)?;
+    let particles = Particles::new(
+        dim,
+        rock.positions,
+        rock.radii,
+        rock.material_ids,
+        &materials.list,
+    );
+    let bonds = bond_specimens(file, &particles, &materials, &rock.ranges);
+    let supports = support_physics(file, &particles, &rock.ranges)?;
+    let r_max = particles.radius.iter().cloned().fold(0.0, f64::max);
+    let (tools, tool_frames): (Vec<_>, Vec<_>) = (scene.tools.iter().enumerate())
+        .map(|(k, spec)| build_tool(file, k, spec, 2.0 * r_max))
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .unzip();
+    let r_min = particles
+        .radius
+        .iter()
+        .cloned()
+        .fold(f64::INFINITY, f64::min);
+    let mut setup = AssemblySetup {
+        dimension: dim,
+        materials,
+        particles,
+        bonds,
+        walls: scene_walls(scene),
+        tools,
+        damping: scene.damping.to_damping(),
+        gravity: if dim == rockcut_systems::params::Dimension::D2 {
+            DVec3::new(scene.gravity.x, scene.gravity.y, 0.0)
+        } else {
+            scene.gravity
+        },
+        skin: scene.output.skin_ratio * r_min,
+        dt: 0.0,
+    };
+    let bond_moments = bond_moment_physics(scene);
+    let critical_dt = match &bond_moments {
+        Some(m) => m.critical_time_step(&setup),
+        None => setup.critical_time_step(),
+    };
+    setup.dt = time_step(file, critical_dt)?;
+    let steps = step_count(file, setup.dt)?;
+    let tool_placements = crate::scene::checks::check_placement(file, &setup)?;
+    Ok(Prepared {
+        setup,
+        tool_placements,
+        tool_frames,
+        packings: rock.packings,
+        critical_dt,
+        steps,
+        material_names,
+        bond_plugins: BondPlugins {
+            moments: bond_moments,
+            softening: softening_physics(scene),
+        },
+        supports,
+    })
+}
 
-    let mut positions = Vec::new();
-    let mut radii = Vec::new();
-    let mut material_ids = Vec::new();
-    let mut ranges = Vec::new();
-    let mut specimen_ranges = Vec::new();
-    let mut packings = Vec::new();
-    for (k, sp) in scene.specimens.iter().enumerate() {
+/// The rock of a scene: its specimens' particles one after the other, each specimen's index
+/// range, and each packing's statistics.
+struct Rock {
+    positions: Vec<DVec3>,
+    radii: Vec<f64>,
+    material_ids: Vec<u16>,
+    ranges: Vec<std::ops::Range<usize>>,
+    packings: Vec<PackingStats>,
+}
+
+/// Packs (or reads) every specimen of the scene; a specimen left empty is refused at its place.
+fn pack_specimens(file: &SceneFile, material_names: &[String]) -> Result<Rock, SceneError> {
+    let dim = file.scene.dimension;
+    let mut rock = Rock {
+        positions: Vec::new(),
+        radii: Vec::new(),
+        material_ids: Vec::new(),
+        ranges: Vec::new(),
+        packings: Vec::new(),
+    };
+    for (k, sp) in file.scene.specimens.iter().enumerate() {
         let packing = match &sp.packing {
             SpecimenPacking::Packed(kind) => pack(dim, &sp.shape.0, kind, sp.bond_gap()),
             SpecimenPacking::File { particles, .. } => {
@@ -97,27 +173,41 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
             .iter()
             .position(|n| *n == sp.material)
             .expect("checked") as u16;
-        let start = positions.len();
-        material_ids.extend(std::iter::repeat_n(id, packing.positions.len()));
-        positions.extend(packing.positions);
-        radii.extend(packing.radii);
-        ranges.push((start..positions.len(), sp.bond_gap()));
-        specimen_ranges.push(start..positions.len());
-        packings.push(packing.stats);
+        let start = rock.positions.len();
+        let count = packing.positions.len();
+        rock.material_ids.extend(std::iter::repeat_n(id, count));
+        rock.positions.extend(packing.positions);
+        rock.radii.extend(packing.radii);
+        rock.ranges.push(start..start + count);
+        rock.packings.push(packing.stats);
     }
-    let particles = Particles::new(dim, positions, radii, material_ids, &materials.list);
-    let mut bond_list = Vec::new();
-    for (range, gap) in ranges {
-        bond_list.extend(bond_range(dim, &particles, &materials, range, gap));
-    }
-    let bonds = Bonds::new(
-        particles.len(),
-        Bonds::material_laws(&materials.list),
-        bond_list,
-    );
+    Ok(rock)
+}
 
-    let supports = support_physics(file, &particles, &specimen_ranges)?;
-    let walls = scene
+/// The bonds of each specimen's particles (`ranges`), at its bond gap.
+fn bond_specimens(
+    file: &SceneFile,
+    particles: &Particles,
+    materials: &Materials,
+    ranges: &[std::ops::Range<usize>],
+) -> Bonds {
+    let dim = file.scene.dimension;
+    let mut list = Vec::new();
+    for (range, sp) in ranges.iter().zip(&file.scene.specimens) {
+        list.extend(bond_range(
+            dim,
+            particles,
+            materials,
+            range.clone(),
+            sp.bond_gap(),
+        ));
+    }
+    Bonds::new(particles.len(), Bonds::material_laws(&materials.list), list)
+}
+
+/// The scene's walls.
+fn scene_walls(scene: &crate::scene::Scene) -> Vec<Wall> {
+    scene
         .walls
         .iter()
         .map(|w| {
@@ -134,42 +224,13 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
                 },
             )
         })
-        .collect();
-    let r_max = particles.radius.iter().cloned().fold(0.0, f64::max);
-    let mut tools = Vec::new();
-    let mut tool_frames = Vec::new();
-    for (k, spec) in scene.tools.iter().enumerate() {
-        let (tool, frame) = build_tool(file, k, spec, 2.0 * r_max)?;
-        tools.push(tool);
-        tool_frames.push(frame);
-    }
-    let r_min = particles
-        .radius
-        .iter()
-        .cloned()
-        .fold(f64::INFINITY, f64::min);
-    let mut setup = AssemblySetup {
-        dimension: dim,
-        materials,
-        particles,
-        bonds,
-        walls,
-        tools,
-        damping: scene.damping.to_damping(),
-        gravity: if dim == rockcut_systems::params::Dimension::D2 {
-            DVec3::new(scene.gravity.x, scene.gravity.y, 0.0)
-        } else {
-            scene.gravity
-        },
-        skin: scene.output.skin_ratio * r_min,
-        dt: 0.0,
-    };
-    let bond_moments = bond_moment_physics(scene);
-    let critical_dt = match &bond_moments {
-        Some(m) => m.critical_time_step(&setup),
-        None => setup.critical_time_step(),
-    };
-    setup.dt = match scene.time.dt {
+        .collect()
+}
+
+/// The time step the scene asks for, `critical_dt` (s) its bound; a fixed step above it is
+/// refused.
+fn time_step(file: &SceneFile, critical_dt: f64) -> Result<f64, SceneError> {
+    Ok(match file.scene.time.dt {
         DtSpec::Auto { safety } => safety.0 * critical_dt,
         DtSpec::Fixed(dt) => {
             if dt.0 > critical_dt {
@@ -186,28 +247,17 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
             }
             dt.0
         }
-    };
-    let steps = match scene.time.end {
+    })
+}
+
+/// The steps the scene's end takes at time step `dt` (s).
+fn step_count(file: &SceneFile, dt: f64) -> Result<u64, SceneError> {
+    Ok(match file.scene.time.end {
         EndSpec::Steps(n) => n,
-        EndSpec::Seconds(t) => crate::scene::checks::steps_for(file, t.0, setup.dt)?,
+        EndSpec::Seconds(t) => crate::scene::checks::steps_for(file, t.0, dt)?,
         EndSpec::Travel(d) => {
-            crate::scene::checks::steps_for(file, d.0 / first_tool_speed(file)?, setup.dt)?
+            crate::scene::checks::steps_for(file, d.0 / first_tool_speed(file)?, dt)?
         }
-    };
-    let tool_placements = crate::scene::checks::check_placement(file, &setup)?;
-    Ok(Prepared {
-        setup,
-        tool_placements,
-        tool_frames,
-        packings,
-        critical_dt,
-        steps,
-        material_names,
-        bond_plugins: BondPlugins {
-            moments: bond_moments,
-            softening: softening_physics(scene),
-        },
-        supports,
     })
 }
 
