@@ -331,7 +331,9 @@ fn calibration_refuses_a_table_of_another_bond_gap() {
 /// and the best of them returned, with a note, instead of losing them all.
 #[test]
 fn an_interrupted_calibration_keeps_its_finished_runs() {
-    let (table, base) = gap_005_table_and_base(0.125);
+    // Small specimens loaded fast: only the bookkeeping is under test.
+    let (table, mut base) = gap_005_table_and_base(0.5);
+    (base.lab.ucs_width, base.lab.brazilian_diameter) = (0.015, 0.02);
     let request = sandstone_request(1e-6, 3);
     let stop = AtomicBool::new(false);
     let (material, calibration) = calibrate(&base, &table, &request, &stop, |line| {
