@@ -29,7 +29,7 @@ use crate::error::{io_error, AppError};
 use crate::files::write_atomic;
 use crate::progress::Progress;
 use crate::run::checkpoint_file::{CheckpointEvery, CheckpointFile, CHECKPOINT_NAME};
-use crate::run::csv_log::{flush_all, reload_all};
+use crate::run::csv_log::{flush_all, reload_all, Logs};
 use crate::run::element_output::log_element_tools_to_rerun;
 use crate::run::heat_output::{record_temperatures, HeatSummary, TemperatureHistory};
 use crate::run::output::{
@@ -450,26 +450,26 @@ impl<'a> Run<'a> {
 
     /// The histories' rows since the last call, appended to their CSV files.
     fn append_histories(&mut self) -> Result<(), AppError> {
-        let (out, world) = (&self.opts.out, &mut self.sim.world);
-        flush_all(out, world.resource_mut::<ForceHistory>().logs())?;
-        if let Some(mut temperatures) = world.get_resource_mut::<TemperatureHistory>() {
-            flush_all(out, temperatures.logs())?;
-        }
-        if let Some(mut wear) = world.get_resource_mut::<WearHistory>() {
-            flush_all(out, wear.logs())?;
-        }
-        Ok(())
+        self.each_history(flush_all)
     }
 
     /// The histories' rows that the checkpoint left out, read back from their CSV files.
     fn reload_histories(&mut self) -> Result<(), AppError> {
+        self.each_history(reload_all)
+    }
+
+    /// `apply` on the logs of each history the run records, with the output folder.
+    fn each_history(
+        &mut self,
+        apply: impl Fn(&Path, Logs) -> Result<(), AppError>,
+    ) -> Result<(), AppError> {
         let (out, world) = (&self.opts.out, &mut self.sim.world);
-        reload_all(out, world.resource_mut::<ForceHistory>().logs())?;
+        apply(out, world.resource_mut::<ForceHistory>().logs())?;
         if let Some(mut temperatures) = world.get_resource_mut::<TemperatureHistory>() {
-            reload_all(out, temperatures.logs())?;
+            apply(out, temperatures.logs())?;
         }
         if let Some(mut wear) = world.get_resource_mut::<WearHistory>() {
-            reload_all(out, wear.logs())?;
+            apply(out, wear.logs())?;
         }
         Ok(())
     }
