@@ -16,7 +16,7 @@ use rockcut::run::RerunMode;
 use rockcut::run::{resume_run, run_scene, RunOptions, RunSummary};
 use rockcut::scene::edit::Setting;
 use rockcut::scene::material_file::MaterialFile;
-use rockcut::scene::setup::prepare;
+use rockcut::scene::setup::{prepare, with_physics};
 use rockcut::scene::SceneFile;
 use rockcut::study::{self, Study, Vary};
 use rockcut_systems::params::Dimension;
@@ -426,72 +426,82 @@ fn check(path: &std::path::Path) -> Result<(), AppError> {
         eprintln!("warning: {w}");
     }
     let prepared = prepare(&file)?;
+    let mut lines = Vec::new();
     let s = &file.scene;
     let setup = &prepared.setup;
-    println!("{}: scene \"{}\" is valid", path.display(), s.name);
-    println!("  dimension      {:?}", s.dimension);
-    println!("  materials      {}", prepared.material_names.join(", "));
+    lines.push(format!("{}: scene \"{}\" is valid", path.display(), s.name));
+    lines.push(format!("  dimension      {:?}", s.dimension));
+    lines.push(format!(
+        "  materials      {}",
+        prepared.material_names.join(", ")
+    ));
     for (k, (sp, stats)) in s.specimens.iter().zip(&prepared.packings).enumerate() {
-        println!(
+        lines.push(format!(
             "  specimen {k}     {} particles of \"{}\", porosity {:.3} (bulk {:.3}), mean coordination {:.2}, largest overlap {:.2e}·r_min",
             stats.particles, sp.material, stats.porosity, stats.bulk_porosity, stats.mean_coordination, stats.max_overlap_ratio
-        );
+        ));
     }
-    println!("  bonds          {}", setup.bonds.list.len());
+    lines.push(format!("  bonds          {}", setup.bonds.list.len()));
     for support in prepared.supports.iter().flat_map(|s| &s.0) {
-        println!(
+        lines.push(format!(
             "  support        \"{}\": {} particles, velocity {} m/s",
             support.name,
             support.particles.len(),
             support.velocity
-        );
+        ));
     }
     for (name, m) in &s.materials {
         if let Some(fracture) = m.fracture {
-            println!(
+            lines.push(format!(
                 "  fracture       \"{name}\": bonds soften and spend G_f = {} J/m² (docs/fracture.md)",
                 fracture.energy.0
-            );
+            ));
         }
         if let Some(moments) = m.moments {
-            println!(
+            lines.push(format!(
                 "  bond moments   \"{name}\": radius ratio {}, moment contribution {} (docs/bond_moments.md)",
                 moments.radius_ratio.0, moments.moment_contribution.0
-            );
+            ));
         }
     }
     let bytes =
         rockcut::scene::checks::bytes_per_particle(s.dimension) * setup.particles.len() as f64;
-    println!(
+    lines.push(format!(
         "  memory         about {:.0} MB while stepping (limit {} particles: ROCKCUT_MAX_PARTICLES)",
         bytes / 1e6,
         rockcut::scene::checks::max_particles()
-    );
+    ));
     for w in &s.walls {
-        println!(
+        lines.push(format!(
             "  wall           {} at {} normal {} moving {} m/s",
             w.name, w.point, w.normal, w.velocity
-        );
+        ));
     }
     for t in &prepared.tool_placements {
         let (lo, hi) = t.bounds;
-        println!(
+        lines.push(format!(
             "  tool           {} at {:.4?} m, box {:.4?}–{:.4?} m, {:.3e} m from the rock",
             t.name,
             t.position.to_array(),
             lo.to_array(),
             hi.to_array(),
             t.gap
-        );
+        ));
     }
-    println!(
+    lines.push(format!(
         "  time step      {:.4e} s (critical {:.4e} s), {} steps, {:.4e} s simulated",
         setup.dt,
         prepared.critical_dt,
         prepared.steps,
         setup.dt * prepared.steps as f64
-    );
-    println!("  damping        {:?}", setup.damping);
+    ));
+    lines.push(format!("  damping        {:?}", setup.damping));
+    // The physics sections refuse here what they would refuse at the start of a run: tool
+    // material files, thermal lattices, wear refinements.
+    with_physics(&file, prepared)?;
+    for line in lines {
+        println!("{line}");
+    }
     Ok(())
 }
 

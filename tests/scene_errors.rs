@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use rockcut::scene::setup::prepare;
+use rockcut::scene::setup::{prepare, ready};
 use rockcut::scene::{SceneError, SceneFile};
 
 const GOOD: &str = include_str!("scenes/small_compression_2d.ron");
@@ -371,12 +371,9 @@ fn heat_error(from: &str, to: &str) -> String {
     let path = Path::new("tests/scenes/bad_heat.ron");
     match SceneFile::parse(path, text) {
         Err(e) => e.to_string(),
-        Ok(file) => match prepare(&file)
-            .map(|p| rockcut_systems::Simulation::new(p.setup))
-            .and_then(|sim| rockcut::scene::heat_section::heat_plugin(&file, &sim).map(|_| ()))
-        {
+        Ok(file) => match ready(&file) {
             Err(e) => e.to_string(),
-            Ok(()) => panic!("{to:?} was accepted"),
+            Ok(_) => panic!("{to:?} was accepted"),
         },
     }
 }
@@ -418,4 +415,39 @@ fn heat_section_errors_name_the_material_or_tool_and_the_fix() {
     );
     let e = heat_error("heat: (", "heat: (horizon: (duration_s: -5.0), ");
     assert!(e.contains("-5"), "{e}");
+}
+
+/// `rockcut check` refuses what `rockcut run` refuses before its first step, with the same
+/// message: here the physics sections' refusals, which come only once their plugins are built.
+#[test]
+fn check_refuses_what_run_refuses_in_the_physics_sections() {
+    let rockcut = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_rockcut"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?} was accepted");
+        String::from_utf8(out.stderr).unwrap()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    for (k, (from, to)) in [
+        ("steel_42crmo4.ron", "steel_42crmo4.ron.missing"),
+        ("node_spacing: 0.5e-3", "node_spacing: 1e-7"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        // Beside the fixture, so that its material paths resolve.
+        let scene = format!(
+            "tests/scenes/check_against_run_{}_{k}.ron",
+            std::process::id()
+        );
+        std::fs::write(&scene, HEAT.replacen(from, to, 1)).unwrap();
+        let out = dir.path().join(k.to_string());
+        let checked = rockcut(&["check", &scene]);
+        let run = rockcut(&["run", &scene, "--quiet", "--out", out.to_str().unwrap()]);
+        std::fs::remove_file(&scene).unwrap();
+        assert!(checked.contains(&scene), "{checked}");
+        assert_eq!(checked, run, "{to}");
+    }
 }

@@ -325,8 +325,15 @@ pub struct Ready {
     pub steps: u64,
 }
 
+/// The scene's simulation with every physics its sections ask for: the one road from a scene
+/// to a simulation.
 pub fn ready(file: &SceneFile) -> Result<Ready, SceneError> {
-    let prepared = prepare(file)?;
+    with_physics(file, prepare(file)?)
+}
+
+/// The prepared scene's simulation with the physics its sections ask for; refusals (a tool
+/// material file unread, a thermal lattice or a wear refinement too large) name their place.
+pub fn with_physics(file: &SceneFile, prepared: Prepared) -> Result<Ready, SceneError> {
     let mut sim = simulation(prepared.setup, prepared.bond_plugins);
     if let Some(supports) = prepared.supports {
         sim.add_physics(supports);
