@@ -2,6 +2,7 @@
 //! the physics of the `rockcut-systems` crate.
 
 pub mod bench;
+pub mod csv_table;
 pub mod error;
 pub mod files;
 pub mod lab;

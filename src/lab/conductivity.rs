@@ -42,6 +42,7 @@ use rockcut_systems::params::{Dimension, SimClock};
 use rockcut_systems::particles::Particles;
 use rockcut_systems::Simulation;
 
+use crate::csv_table::table_with_header;
 use crate::error::AppError;
 use crate::files::{write_atomic, write_files_into};
 use crate::lab::series::{specimen_files, specimen_folder, specimen_series, Scatter, COLORS};
@@ -750,15 +751,17 @@ fn profile(ys: &[f64], temperature: &[f64], height: f64, r_mean: f64) -> Vec<Pro
 }
 
 impl ConductivityResult {
-    pub fn profile_csv(&self) -> String {
-        let mut s = String::from("bin_from_m,bin_to_m,height_m,temperature_c,particles\n");
-        for b in &self.profile {
-            s.push_str(&format!(
-                "{:e},{:e},{:e},{:e},{}\n",
-                b.from_m, b.to_m, b.height_m, b.temperature_c, b.particles
-            ));
-        }
-        s
+    pub fn profile_csv(&self) -> Vec<u8> {
+        let header = [
+            "bin_from_m",
+            "bin_to_m",
+            "height_m",
+            "temperature_c",
+            "particles",
+        ];
+        let rows = (self.profile.iter())
+            .map(|b| (b.from_m, b.to_m, b.height_m, b.temperature_c, b.particles));
+        table_with_header(&header, rows)
     }
 
     /// The profile's points (height in mm, °C).
@@ -851,7 +854,7 @@ fn write_profile_and_summary(
     out: &Path,
     mut summary: serde_json::Value,
     extra: &[(&str, serde_json::Value)],
-    profile_csv: String,
+    profile_csv: Vec<u8>,
     plot: LinePlot,
 ) -> Result<(), AppError> {
     for (key, value) in extra {
@@ -861,7 +864,7 @@ fn write_profile_and_summary(
     write_files_into(
         out,
         &[
-            ("profile.csv", profile_csv.into_bytes()),
+            ("profile.csv", profile_csv),
             ("profile.png", plot.png()),
             ("summary.json", summary.into_bytes()),
         ],
@@ -972,7 +975,7 @@ impl ConductivitySeries {
     }
 
     /// The specimens' profiles side by side on their common bins, and their mean.
-    fn profile_csv(&self) -> String {
+    fn profile_csv(&self) -> Vec<u8> {
         let mut bins: std::collections::BTreeMap<u64, (f64, f64, Vec<Option<f64>>)> =
             Default::default();
         let n = self.specimens.len();
@@ -984,22 +987,18 @@ impl ConductivitySeries {
                 entry.2[k] = Some(b.temperature_c);
             }
         }
-        let mut s = String::from("bin_from_m,bin_to_m,mean_temperature_c");
-        for seed in &self.seeds {
-            s.push_str(&format!(",temperature_c_seed_{seed}"));
-        }
-        s.push('\n');
+        let seeds: Vec<String> = (self.seeds.iter())
+            .map(|seed| format!("temperature_c_seed_{seed}"))
+            .collect();
+        let mut header = vec!["bin_from_m", "bin_to_m", "mean_temperature_c"];
+        header.extend(seeds.iter().map(String::as_str));
         let mut rows: Vec<_> = bins.into_values().collect();
         rows.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for (from, to, values) in rows {
+        let rows = rows.into_iter().map(|(from, to, values)| {
             let m = mean(values.iter().flatten().cloned());
-            s.push_str(&format!("{from:e},{to:e},{m:e}"));
-            for v in values {
-                s.push_str(&v.map_or(",".into(), |v| format!(",{v:e}")));
-            }
-            s.push('\n');
-        }
-        s
+            [vec![Some(from), Some(to), Some(m)], values].concat()
+        });
+        table_with_header(&header, rows)
     }
 
     /// Writes the results into `out`: one specimen's as [`ConductivityResult::write`], several

@@ -10,6 +10,7 @@ use rockcut_systems::tools::{Tool, ToolOrder};
 use rockcut_systems::wear::ElementWear;
 use rockcut_systems::Simulation;
 
+use crate::csv_table::table_with_header;
 use crate::view::rerun_log::{colormap, RerunLogger};
 
 /// The element tool `name`'s elements and wear, when it is one with the wear model on.
@@ -31,20 +32,13 @@ pub fn element_wear<'a>(
 
 /// `worn_<tool>_elements.csv` of element tool `name`: x, y, radius and wear depth of every
 /// remaining element (body frame, m); `None` for a surface tool.
-pub fn worn_elements_csv(sim: &Simulation, name: &str) -> Option<String> {
+pub fn worn_elements_csv(sim: &Simulation, name: &str) -> Option<Vec<u8>> {
     let (elements, wear) = element_wear(sim, name)?;
-    let mut text = String::from("x_m,y_m,radius_m,worn_depth_m\n");
-    for (x, depth) in elements
-        .centres
-        .iter()
+    let rows = (elements.centres.iter())
         .zip(wear.depths(elements.diameter()))
-    {
-        text.push_str(&format!(
-            "{:.9e},{:.9e},{:.9e},{:.9e}\n",
-            x.x, x.y, elements.radius, depth
-        ));
-    }
-    Some(text)
+        .map(|(x, depth)| (x.x, x.y, elements.radius, depth));
+    let header = ["x_m", "y_m", "radius_m", "worn_depth_m"];
+    Some(table_with_header(&header, rows))
 }
 
 /// Output stage: on the logger's frames, every element tool's elements in the world as points

@@ -19,6 +19,7 @@ use rockcut_systems::tools::{Tool, ToolFacets, ToolOrder};
 use rockcut_systems::wear::ToolWear;
 use rockcut_systems::Simulation;
 
+use crate::csv_table::table_with_header;
 use crate::error::AppError;
 use crate::run::vtk_output::point_field_vtu;
 use crate::scene::{NonNegative, Positive, Scene, SceneFile, UnitFraction};
@@ -455,14 +456,9 @@ impl Horizons {
         let mut out = Vec::new();
         for h in &self.0 {
             let name = &h.summary.name;
-            let mut csv = String::from("t,peak_c,mean_c,contact_peak_c\n");
-            for s in &h.samples {
-                csv.push_str(&format!(
-                    "{:.6e},{:.4},{:.4},{:.4}\n",
-                    s[0], s[1], s[2], s[3]
-                ));
-            }
-            out.push((format!("temperature_{name}_horizon.csv"), csv.into_bytes()));
+            let header = ["t", "peak_c", "mean_c", "contact_peak_c"];
+            let csv = table_with_header(&header, h.samples.iter().map(|s| s.as_slice()));
+            out.push((format!("temperature_{name}_horizon.csv"), csv));
             out.push((format!("temperature_{name}_horizon.png"), h.plot().png()));
             let (points, values) = &h.field;
             out.push((

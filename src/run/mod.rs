@@ -526,13 +526,10 @@ impl<'a> Run<'a> {
         write_files(
             &self.opts.out,
             &[
-                (
-                    "fragments.csv".into(),
-                    end_state.fragments_csv().into_bytes(),
-                ),
+                ("fragments.csv".into(), end_state.fragments_csv()),
                 (
                     "particles_end.csv".into(),
-                    end_state.particles_csv(self.sim.particles()).into_bytes(),
+                    end_state.particles_csv(self.sim.particles()),
                 ),
             ],
         )

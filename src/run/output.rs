@@ -15,6 +15,7 @@ use rockcut_systems::supports::{Support, SupportLoad, SupportOrder};
 use rockcut_systems::tools::{Tool, ToolLoad, ToolOrder};
 use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
 
+use crate::csv_table::table;
 use crate::run::csv_log::{header, CsvLog, Log, Logs};
 use crate::run::steady_cut::{lowpass, phases, ForceStats, Sample, SteadyRule};
 use crate::scene::tool_frame::ToolFrame;
@@ -542,36 +543,48 @@ impl EndState {
     }
 
     /// `fragments.csv`: one row per detached fragment, largest first.
-    pub fn fragments_csv(&self) -> String {
-        let mut out = String::from("particles,solid_volume_m3,rock_volume_m3,equivalent_size_m\n");
-        for f in &self.fragments {
-            out.push_str(&format!(
-                "{},{:.9e},{:.9e},{:.9e}\n",
-                f.particles,
-                f.solid_volume_m3,
-                f.rock_volume_m3,
-                f.equivalent_size_m(self.dimension)
-            ));
-        }
-        out
+    pub fn fragments_csv(&self) -> Vec<u8> {
+        table(self.fragments.iter().map(|f| FragmentRow {
+            particles: f.particles,
+            solid_volume_m3: f.solid_volume_m3,
+            rock_volume_m3: f.rock_volume_m3,
+            equivalent_size_m: f.equivalent_size_m(self.dimension),
+        }))
     }
 
     /// `particles_end.csv`: every particle's position, radius, cluster and whether it is
     /// detached, for pictures of the rock at the end.
-    pub fn particles_csv(&self, particles: &Particles) -> String {
-        let mut out = String::from("x_m,y_m,z_m,radius_m,cluster,detached\n");
-        for i in 0..particles.len() {
+    pub fn particles_csv(&self, particles: &Particles) -> Vec<u8> {
+        table((0..particles.len()).map(|i| {
             let p = particles.position[i];
-            out.push_str(&format!(
-                "{:.6e},{:.6e},{:.6e},{:.6e},{},{}\n",
-                p.x,
-                p.y,
-                p.z,
-                particles.radius[i],
-                self.clusters.label[i],
-                u8::from(self.detached[i])
-            ));
-        }
-        out
+            ParticleRow {
+                x_m: p.x,
+                y_m: p.y,
+                z_m: p.z,
+                radius_m: particles.radius[i],
+                cluster: self.clusters.label[i],
+                detached: u8::from(self.detached[i]),
+            }
+        }))
     }
+}
+
+/// A row of `fragments.csv`.
+#[derive(Serialize, Default)]
+struct FragmentRow {
+    particles: usize,
+    solid_volume_m3: f64,
+    rock_volume_m3: f64,
+    equivalent_size_m: f64,
+}
+
+/// A row of `particles_end.csv`.
+#[derive(Serialize, Default)]
+struct ParticleRow {
+    x_m: f64,
+    y_m: f64,
+    z_m: f64,
+    radius_m: f64,
+    cluster: u32,
+    detached: u8,
 }

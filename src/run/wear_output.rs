@@ -12,6 +12,7 @@ use rockcut_systems::tools::{Tool, ToolFacets, ToolOrder};
 use rockcut_systems::wear::{ElementWear, ToolWear};
 use rockcut_systems::Simulation;
 
+use crate::csv_table::table_with_header;
 use crate::run::csv_log::{header, CsvLog, Logs};
 use crate::run::element_output::worn_elements_csv;
 use crate::scene::mesh_io::{obj_text, stl_bytes};
@@ -132,7 +133,7 @@ pub fn worn_tool_files(sim: &Simulation, suffix: &str, profiles: bool) -> Vec<(S
     for (tool, facets, _) in sim.tools() {
         if let Some(csv) = worn_elements_csv(sim, &tool.name) {
             let name = format!("worn_{}{suffix}_elements.csv", tool.name);
-            out.push((name, csv.into_bytes()));
+            out.push((name, csv));
             continue;
         }
         let Some(wear) = tool_wear(sim, &tool.name) else {
@@ -155,7 +156,7 @@ pub fn worn_tool_files(sim: &Simulation, suffix: &str, profiles: bool) -> Vec<(S
                     format!("{name}.obj"),
                     polyline_obj(s, &comment).into_bytes(),
                 ));
-                out.push((format!("{name}.csv"), polyline_csv(s).into_bytes()));
+                out.push((format!("{name}.csv"), polyline_csv(s)));
             }
         }
         if profiles {
@@ -164,13 +165,10 @@ pub fn worn_tool_files(sim: &Simulation, suffix: &str, profiles: bool) -> Vec<(S
                 format!("wear_profile_{}.png", tool.name),
                 profile.plot(tool, wear),
             ));
-            out.push((
-                format!("wear_profile_{}.csv", tool.name),
-                profile.csv().into_bytes(),
-            ));
+            out.push((format!("wear_profile_{}.csv", tool.name), profile.csv()));
             out.push((
                 format!("wear_depth_{}.csv", tool.name),
-                depth_csv(s, &wear.depth).into_bytes(),
+                depth_csv(s, &wear.depth),
             ));
         }
     }
@@ -202,20 +200,17 @@ fn polyline_obj(s: &ToolSurface, comment: &str) -> String {
 
 /// The wear map: every vertex of the worn surface (body frame) with its wear depth, the
 /// distance it has receded from the initial surface.
-fn depth_csv(s: &ToolSurface, depth: &[f64]) -> String {
-    let mut text = String::from("x_m,y_m,z_m,depth_m\n");
-    for (v, d) in s.vertices.iter().zip(depth) {
-        text.push_str(&format!("{:.9e},{:.9e},{:.9e},{:.9e}\n", v.x, v.y, v.z, d));
-    }
-    text
+fn depth_csv(s: &ToolSurface, depth: &[f64]) -> Vec<u8> {
+    let rows = s
+        .vertices
+        .iter()
+        .zip(depth)
+        .map(|(v, &d)| (v.x, v.y, v.z, d));
+    table_with_header(&["x_m", "y_m", "z_m", "depth_m"], rows)
 }
 
-fn polyline_csv(s: &ToolSurface) -> String {
-    let mut text = String::from("x_m,y_m\n");
-    for v in &s.vertices {
-        text.push_str(&format!("{:.9e},{:.9e}\n", v.x, v.y));
-    }
-    text
+fn polyline_csv(s: &ToolSurface) -> Vec<u8> {
+    table_with_header(&["x_m", "y_m"], s.vertices.iter().map(|v| (v.x, v.y)))
 }
 
 /// The initial and worn outlines around the deepest wear: 2D the section, 3D the section
@@ -249,18 +244,26 @@ impl Profile {
 
     /// The outlines as CSV, one row per segment (m, in the plane's axes; 2D consecutive points
     /// of the closed section).
-    fn csv(&self) -> String {
+    fn csv(&self) -> Vec<u8> {
         let (u, v) = self.plane.labels;
-        let mut text = format!("outline,{u}0_m,{v}0_m,{u}1_m,{v}1_m\n");
-        for (name, points) in [("initial", &self.initial), ("worn", &self.worn)] {
-            for pair in points.windows(2) {
-                let ((a, b), (c, d)) = (pair[0], pair[1]);
-                if [a, b, c, d].iter().all(|x| x.is_finite()) {
-                    text.push_str(&format!("{name},{a:.9e},{b:.9e},{c:.9e},{d:.9e}\n"));
-                }
-            }
-        }
-        text
+        let header = [
+            format!("{u}0_m"),
+            format!("{v}0_m"),
+            format!("{u}1_m"),
+            format!("{v}1_m"),
+        ];
+        let mut cells = vec!["outline"];
+        cells.extend(header.iter().map(String::as_str));
+        let rows = [("initial", &self.initial), ("worn", &self.worn)]
+            .into_iter()
+            .flat_map(|(name, points)| {
+                points.windows(2).map(move |pair| {
+                    let ((a, b), (c, d)) = (pair[0], pair[1]);
+                    (name, a, b, c, d)
+                })
+            })
+            .filter(|&(_, a, b, c, d)| [a, b, c, d].iter().all(|x| x.is_finite()));
+        table_with_header(&cells, rows)
     }
 
     /// The outlines drawn to scale around the deepest wear.
