@@ -31,6 +31,7 @@ use rockcut_systems::params::Dimension;
 use rockcut_systems::particles::Particles;
 use rockcut_systems::Simulation;
 
+use crate::csv_table::table;
 use crate::error::AppError;
 use crate::files::write_files_into;
 use crate::progress::Progress;
@@ -663,23 +664,8 @@ pub fn run_lab(
 
 impl LabResult {
     /// The curve as CSV, one row per sample.
-    pub fn curve_csv(&self) -> String {
-        let mut s = String::from(
-            "time_s,platen_strain,axial_strain,lateral_strain,force_n,stress_pa,bonds_broken\n",
-        );
-        for c in &self.curve {
-            s.push_str(&format!(
-                "{:e},{:e},{:e},{:e},{:e},{:e},{}\n",
-                c.time_s,
-                c.platen_strain,
-                c.axial_strain,
-                c.lateral_strain,
-                c.force_n,
-                c.stress_pa,
-                c.bonds_broken
-            ));
-        }
-        s
+    pub fn curve_csv(&self) -> Vec<u8> {
+        table(self.curve.iter().copied())
     }
 
     /// The stress–strain (UCS) or stress–platen strain (Brazilian) plot.
@@ -742,7 +728,7 @@ impl LabResult {
         write_files_into(
             out,
             &[
-                ("curve.csv", self.curve_csv().into_bytes()),
+                ("curve.csv", self.curve_csv()),
                 ("curve.png", self.plot().png()),
                 (
                     "summary.json",
