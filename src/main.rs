@@ -89,6 +89,9 @@ enum Command {
 #[derive(clap::Args)]
 struct CheckArgs {
     scene: PathBuf,
+    /// Change one value of the scene as `run --set` does, PATH=VALUE (RON); repeatable.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    settings: Vec<Setting>,
 }
 
 #[derive(clap::Args)]
@@ -420,8 +423,8 @@ fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, AppError> {
         .map_err(|e| AppError(format!("cannot start the worker threads: {e}")))
 }
 
-fn check(path: &std::path::Path) -> Result<(), AppError> {
-    let file = SceneFile::load(path)?;
+fn check(path: &std::path::Path, settings: &[Setting]) -> Result<(), AppError> {
+    let file = SceneFile::load_with(path, settings)?;
     for w in &file.warnings {
         eprintln!("warning: {w}");
     }
@@ -526,8 +529,8 @@ fn report_run(out: &std::path::Path, summary: &RunSummary) {
 
 /// `rockcut check`.
 fn check_command(args: CheckArgs) -> Result<(), AppError> {
-    let CheckArgs { scene } = args;
-    check(&scene)
+    let CheckArgs { scene, settings } = args;
+    check(&scene, &settings)
 }
 
 /// `rockcut run`.
