@@ -7,27 +7,19 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::{Parser, Subcommand};
 
 use rockcut::error::AppError;
-use rockcut::lab::calibrate;
+use rockcut::lab::calibrate::{self, StrengthPriority};
+use rockcut::lab::calibrate_command::{self, CalibrateCommand, SweepCommand};
 use rockcut::lab::conductivity;
-use rockcut::lab::series::run_lab_series;
-use rockcut::lab::{parse_radii, LabOptions, LabOverrides, LabTest};
+use rockcut::lab::series;
+use rockcut::lab::{parse_radii, LabOverrides, LabTest};
 use rockcut::run::checkpoint_file::CheckpointEvery;
 use rockcut::run::RerunMode;
 use rockcut::run::{resume_run, run_scene, RunOptions, RunSummary};
+use rockcut::scene::check_report::check_report;
 use rockcut::scene::edit::Setting;
 use rockcut::scene::material_file::MaterialFile;
-use rockcut::scene::setup::{prepare, with_physics};
 use rockcut::scene::SceneFile;
 use rockcut::study::{self, Study, Vary};
-use rockcut_systems::params::Dimension;
-
-/// The shipped relationships table of a dimension.
-fn default_table(dim: Dimension) -> PathBuf {
-    PathBuf::from(match dim {
-        Dimension::D2 => "assets/relationships_2d.json",
-        Dimension::D3 => "assets/relationships_3d.json",
-    })
-}
 
 #[derive(Parser)]
 #[command(
@@ -428,81 +420,7 @@ fn check(path: &std::path::Path, settings: &[Setting]) -> Result<(), AppError> {
     for w in &file.warnings {
         eprintln!("warning: {w}");
     }
-    let prepared = prepare(&file)?;
-    let mut lines = Vec::new();
-    let s = &file.scene;
-    let setup = &prepared.setup;
-    lines.push(format!("{}: scene \"{}\" is valid", path.display(), s.name));
-    lines.push(format!("  dimension      {:?}", s.dimension));
-    lines.push(format!(
-        "  materials      {}",
-        prepared.material_names.join(", ")
-    ));
-    for (k, (sp, stats)) in s.specimens.iter().zip(&prepared.packings).enumerate() {
-        lines.push(format!(
-            "  specimen {k}     {} particles of \"{}\", porosity {:.3} (bulk {:.3}), mean coordination {:.2}, largest overlap {:.2e}·r_min",
-            stats.particles, sp.material, stats.porosity, stats.bulk_porosity, stats.mean_coordination, stats.max_overlap_ratio
-        ));
-    }
-    lines.push(format!("  bonds          {}", setup.bonds.list.len()));
-    for support in prepared.supports.iter().flat_map(|s| &s.0) {
-        lines.push(format!(
-            "  support        \"{}\": {} particles, velocity {} m/s",
-            support.name,
-            support.particles.len(),
-            support.velocity
-        ));
-    }
-    for (name, m) in &s.materials {
-        if let Some(fracture) = m.fracture {
-            lines.push(format!(
-                "  fracture       \"{name}\": bonds soften and spend G_f = {} J/m² (docs/fracture.md)",
-                fracture.energy.0
-            ));
-        }
-        if let Some(moments) = m.moments {
-            lines.push(format!(
-                "  bond moments   \"{name}\": radius ratio {}, moment contribution {} (docs/bond_moments.md)",
-                moments.radius_ratio.0, moments.moment_contribution.0
-            ));
-        }
-    }
-    let bytes =
-        rockcut::scene::checks::bytes_per_particle(s.dimension) * setup.particles.len() as f64;
-    lines.push(format!(
-        "  memory         about {:.0} MB while stepping (limit {} particles: ROCKCUT_MAX_PARTICLES)",
-        bytes / 1e6,
-        rockcut::scene::checks::max_particles()
-    ));
-    for w in &s.walls {
-        lines.push(format!(
-            "  wall           {} at {} normal {} moving {} m/s",
-            w.name, w.point, w.normal, w.velocity
-        ));
-    }
-    for t in &prepared.tool_placements {
-        let (lo, hi) = t.bounds;
-        lines.push(format!(
-            "  tool           {} at {:.4?} m, box {:.4?}–{:.4?} m, {:.3e} m from the rock",
-            t.name,
-            t.position.to_array(),
-            lo.to_array(),
-            hi.to_array(),
-            t.gap
-        ));
-    }
-    lines.push(format!(
-        "  time step      {:.4e} s (critical {:.4e} s), {} steps, {:.4e} s simulated",
-        setup.dt,
-        prepared.critical_dt,
-        prepared.steps,
-        setup.dt * prepared.steps as f64
-    ));
-    lines.push(format!("  damping        {:?}", setup.damping));
-    // The physics sections refuse here what they would refuse at the start of a run: tool
-    // material files, thermal lattices, wear refinements.
-    with_physics(&file, prepared)?;
-    for line in lines {
+    for line in check_report(&file)? {
         println!("{line}");
     }
     Ok(())
@@ -628,28 +546,18 @@ fn lab_command(args: LabArgs, stop: &'static AtomicBool) -> Result<(), AppError>
     };
     if target.is_some() || write.is_some() {
         return Err(AppError(
-                    "--target and --write belong to the conductivity test (rockcut lab conductivity FILE --target k=2.5); calibrate E, nu and the strengths with rockcut calibrate".into(),
-                ));
+            "--target and --write belong to the conductivity test (rockcut lab conductivity FILE --target k=2.5); calibrate E, nu and the strengths with rockcut calibrate".into(),
+        ));
     }
-    let mut file = MaterialFile::load(&material)?;
-    overrides.apply(&mut file.material, test)?;
-    let out = out.unwrap_or_else(|| {
-        PathBuf::from("runs").join(format!(
-            "{}_{}",
-            file.material.name,
-            format!("{test:?}").to_lowercase()
-        ))
-    });
-    let opts = LabOptions {
+    let cmd = series::SeriesCommand {
+        material,
+        test,
+        out,
+        overrides,
         rerun: mode,
-        recording: Some(out.join("recording.rrd")),
         progress: !quiet,
-        ..LabOptions::default()
     };
-    std::fs::create_dir_all(&out)
-        .map_err(|e| AppError(format!("{}: cannot create: {e}", out.display())))?;
-    let series = thread_pool(threads)?.install(|| run_lab_series(&file, test, &opts, stop))?;
-    series.write(&out)?;
+    let (series, out) = thread_pool(threads)?.install(|| series::run_command(&cmd, stop))?;
     println!("{}", series.report());
     println!("outputs in {}", out.display());
     Ok(())
@@ -684,173 +592,55 @@ fn sweep_command(args: SweepArgs, stop: &'static AtomicBool) -> Result<(), AppEr
         moments,
         threads,
     } = args;
-    let mut file = MaterialFile::load(&material)?;
-    if let Some(values) = moments {
-        file.material.micro.moments = Some(parse_moments(&values)?);
-    }
-    let mut plan = calibrate::SweepPlan::default();
-    for (given, into) in [
-        (kt_over_kn, &mut plan.kt_over_kn),
-        (rt_over_rn, &mut plan.rt_over_rn),
-    ] {
-        if let Some(values) = given {
-            let mut sorted = values.clone();
-            sorted.sort_by(f64::total_cmp);
-            if values.len() < 2
-                || sorted != values
-                || values.iter().any(|v| !(v.is_finite() && *v > 0.0))
-            {
-                return Err(AppError("--kt-over-kn and --rt-over-rn take at least two positive values in increasing order, e.g. 0.1,0.5,1".into()));
-            }
-            *into = values;
-        }
-    }
-    let dim = file.material.dimension;
-    let out = out.unwrap_or_else(|| default_table(dim));
-    // Ctrl-C ends the running lab test; the rows finished before it make the table.
-    let table = thread_pool(threads)?
-        .install(|| calibrate::sweep(&file.material, &plan, stop, |line| println!("{line}")))?;
-    calibrate::write_table(&table, &out)?;
+    let cmd = SweepCommand {
+        material,
+        out,
+        kt_over_kn,
+        rt_over_rn,
+        moments,
+    };
+    let out = thread_pool(threads)?
+        .install(|| calibrate_command::run_sweep(&cmd, stop, |line| println!("{line}")))?;
     println!("wrote {} and its plots", out.display());
     Ok(())
 }
 
-/// `--moments λ[,β]`: bonds that carry moments.
-fn parse_moments(values: &[f64]) -> Result<rockcut::scene::MomentSpec, AppError> {
-    let refuse = |why: String| {
-        AppError(format!(
-            "--moments {}: {why}; give the radius ratio and optionally the moment-contribution factor, e.g. --moments 1.0,0.4",
-            values.iter().map(f64::to_string).collect::<Vec<_>>().join(",")
-        ))
-    };
-    let (&ratio, beta) = match values {
-        [ratio] => (ratio, 1.0),
-        [ratio, beta] => (ratio, *beta),
-        _ => return Err(refuse("one or two values".into())),
-    };
-    Ok(rockcut::scene::MomentSpec {
-        radius_ratio: rockcut::scene::BondRadiusRatio::try_from(ratio).map_err(refuse)?,
-        moment_contribution: rockcut::scene::UnitFraction::try_from(beta)
-            .map_err(|e| refuse(format!("moment_contribution {e}")))?,
-    })
-}
-
 /// `rockcut calibrate`.
 fn calibrate_command(args: CalibrateArgs, stop: &'static AtomicBool) -> Result<(), AppError> {
-    let dim = match args.dim {
-        2 => Dimension::D2,
-        3 => Dimension::D3,
-        other => return Err(AppError(format!("--dim {other}: use 2 or 3"))),
-    };
-    let request = calibration_request(&args)?;
-    // Without --table: the shipped table, from the source tree when run there (a sweep
-    // may have renewed it), else the copy built into the binary.
-    let table = match &args.table {
-        Some(path) => calibrate::Relationships::load(path)?,
-        None if default_table(dim).exists() => calibrate::Relationships::load(&default_table(dim))?,
-        None => calibrate::Relationships::shipped(dim),
-    };
-    let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("runs").join(match dim {
-            Dimension::D2 => "calibrated_2d.ron",
-            Dimension::D3 => "calibrated_3d.ron",
-        })
-    });
-    let base = calibration_base(&args, dim, &table, &out)?;
-    // Ctrl-C ends the running verification run; the best finished one is written.
-    let (material, report) = thread_pool(args.threads)?.install(|| {
-        calibrate::calibrate(&base, &table, &request, stop, |line| println!("{line}"))
-    })?;
     let command: Vec<String> = std::env::args().skip(1).collect();
-    let command = format!("rockcut {}", command.join(" "));
-    calibrate::write_calibration(&material, &report, &out, &command)?;
-    println!("{}", calibrate::comparison(&report));
-    println!("wrote {}", out.display());
-    if !report.converged {
-        eprintln!(
-            "warning: not every target is within {:.0} %; see the notes above",
-            100.0 * args.tolerance
-        );
-    }
-    Ok(())
-}
-
-/// The targets, ratios, priority and stopping rule of `rockcut calibrate`, checked.
-fn calibration_request(args: &CalibrateArgs) -> Result<calibrate::CalibrationRequest, AppError> {
-    if !(args.tolerance > 0.0 && args.tolerance < 1.0) || args.iterations == 0 {
-        return Err(AppError(
-            "--tolerance must lie in (0, 1) and --iterations be at least 1".into(),
-        ));
-    }
-    for (flag, value, example) in [
-        ("--rt-over-rn", args.rt_over_rn, 4.0),
-        ("--kt-over-kn", args.kt_over_kn, 0.15),
-    ] {
-        if value.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
-            return Err(AppError(format!(
-                "{flag} {}: give a positive ratio, e.g. {flag} {example}",
-                value.unwrap_or_default()
-            )));
-        }
-    }
-    Ok(calibrate::CalibrationRequest {
-        target: calibrate::parse_targets(&args.target)?,
+    let cmd = CalibrateCommand {
+        dim: args.dim,
+        radii: args.radii,
+        target: args.target,
+        base: args.base,
+        moments: args.moments,
+        table: args.table,
+        out: args.out,
+        name: args.name,
         rt_over_rn: args.rt_over_rn,
         kt_over_kn: args.kt_over_kn,
         priority: match args.priority {
-            Priority::Tensile => calibrate::StrengthPriority::Tensile,
-            Priority::Compressive => calibrate::StrengthPriority::Compressive,
-            Priority::Balanced => calibrate::StrengthPriority::Balanced,
+            Priority::Tensile => StrengthPriority::Tensile,
+            Priority::Compressive => StrengthPriority::Compressive,
+            Priority::Balanced => StrengthPriority::Balanced,
         },
         tolerance: args.tolerance,
-        max_iterations: args.iterations,
-    })
-}
-
-/// The material `rockcut calibrate` starts from: `--base`, or the table's bond network and bond
-/// law, with `--moments`, the radii, seed and specimens applied, named after `out` unless
-/// `--name` is given.
-fn calibration_base(
-    args: &CalibrateArgs,
-    dim: Dimension,
-    table: &calibrate::Relationships,
-    out: &std::path::Path,
-) -> Result<rockcut::scene::material_file::RockMaterial, AppError> {
-    let (r_min, r_max) = parse_radii(&args.radii)?;
-    let mut base = match &args.base {
-        Some(path) => {
-            let file = MaterialFile::load(path)?;
-            if file.material.dimension != dim {
-                return Err(AppError(format!(
-                    "{}: the base material is {:?} but --dim is {}",
-                    path.display(),
-                    file.material.dimension,
-                    if dim == Dimension::D2 { 2 } else { 3 }
-                )));
-            }
-            file.material
-        }
-        None => {
-            let mut base = calibrate::default_base(dim, r_min, r_max, args.seed, table.bond_gap);
-            base.micro.moments = table.moments();
-            base
-        }
-    };
-    if let Some(values) = &args.moments {
-        base.micro.moments = Some(parse_moments(values)?);
-    }
-    LabOverrides {
-        radii: Some((r_min, r_max)),
-        seed: Some(args.seed),
+        iterations: args.iterations,
+        seed: args.seed,
         specimens: args.specimens,
-        ..Default::default()
+        command_line: format!("rockcut {}", command.join(" ")),
+    };
+    let outcome = thread_pool(args.threads)?
+        .install(|| calibrate_command::run_calibrate(&cmd, stop, |line| println!("{line}")))?;
+    println!("{}", outcome.comparison);
+    println!("wrote {}", outcome.out.display());
+    if !outcome.converged {
+        eprintln!(
+            "warning: not every target is within {:.0} %; see the notes above",
+            100.0 * cmd.tolerance
+        );
     }
-    .apply(&mut base, LabTest::Ucs)?;
-    base.name = args.name.clone().unwrap_or_else(|| {
-        out.file_stem()
-            .map_or("calibrated".into(), |s| s.to_string_lossy().into_owned())
-    });
-    Ok(base)
+    Ok(())
 }
 
 /// `rockcut assets`.

@@ -430,24 +430,51 @@ fn check_refuses_what_run_refuses_in_the_physics_sections() {
         String::from_utf8(out.stderr).unwrap()
     };
     let dir = tempfile::tempdir().unwrap();
-    for (k, (from, to)) in [
-        ("steel_42crmo4.ron", "steel_42crmo4.ron.missing"),
-        ("node_spacing: 0.5e-3", "node_spacing: 1e-7"),
+    let wear = include_str!("scenes/small_pick_wear_2d.ron");
+    for (k, (fixture, from, to, expected)) in [
+        (
+            HEAT,
+            "steel_42crmo4.ron",
+            "steel_42crmo4.ron.missing",
+            "steel_42crmo4.ron.missing",
+        ),
+        (
+            HEAT,
+            "node_spacing: 0.5e-3",
+            "node_spacing: 1e-7",
+            "node_spacing",
+        ),
+        // A 2D outline of about 5 cm cut into 1 nm segments, past the vertex limit.
+        (
+            wear,
+            "acceleration: 1.0e4",
+            "acceleration: 1.0e4, resolution_m: 1e-9",
+            "give resolution_m of at least",
+        ),
+        // Steps that could each wear metres off the copper pick.
+        (
+            wear,
+            "acceleration: 1.0e4",
+            "acceleration: 1.0e12",
+            "give an acceleration of at most",
+        ),
     ]
     .into_iter()
     .enumerate()
     {
+        assert!(fixture.contains(from), "test fixture lacks {from:?}");
         // Beside the fixture, so that its material paths resolve.
         let scene = format!(
             "tests/scenes/check_against_run_{}_{k}.ron",
             std::process::id()
         );
-        std::fs::write(&scene, HEAT.replacen(from, to, 1)).unwrap();
+        std::fs::write(&scene, fixture.replacen(from, to, 1)).unwrap();
         let out = dir.path().join(k.to_string());
         let checked = rockcut(&["check", &scene]);
         let run = rockcut(&["run", &scene, "--quiet", "--out", out.to_str().unwrap()]);
         std::fs::remove_file(&scene).unwrap();
         assert!(checked.contains(&scene), "{checked}");
+        assert!(checked.contains(expected), "{checked}");
         assert_eq!(checked, run, "{to}");
     }
 }

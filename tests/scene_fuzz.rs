@@ -1,8 +1,10 @@
-//! Fuzzing the scene reader: shipped scenes with a number swapped for an extreme one, a
-//! character deleted or inserted, or a line dropped or doubled are read (and, when small,
-//! prepared) without a panic and within seconds: every one is accepted or refused with an error
-//! that names the file. The cases are checked in parallel; their number follows
-//! `PROPTEST_CASES` (default 160), the seed `ROCKCUT_FUZZ_SEED`.
+//! Fuzzing the scene reader: shipped scenes with a number swapped for an extreme one (anywhere,
+//! or in the `heat` and `wear` sections), a character deleted or inserted, or a line dropped or
+//! doubled are read (and, when small, built with their physics) without a panic and within
+//! seconds: every one is accepted or refused with an error that names the file. Tool material
+//! files are mutated the same way under a small heated, wearing scene. The cases are checked in
+//! parallel; their number follows `PROPTEST_CASES` (default 160 scenes, a third as many tool
+//! materials), the seed `ROCKCUT_FUZZ_SEED`.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -13,7 +15,7 @@ use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use rayon::prelude::*;
 
 use rockcut::scene::checks::specimen_estimate;
-use rockcut::scene::setup::prepare;
+use rockcut::scene::setup::ready;
 use rockcut::scene::SceneFile;
 
 /// Every shipped and test scene with its text.
@@ -53,6 +55,8 @@ const EXTREMES: [&str; 12] = [
 enum Mutation {
     /// The k-th number (mod the count) becomes one of [`EXTREMES`].
     Number(usize, usize),
+    /// The same among the numbers of the `heat` and `wear` sections (anywhere without them).
+    PhysicsNumber(usize, usize),
     DeleteChar(usize),
     InsertChar(usize, char),
     DropLine(usize),
@@ -61,7 +65,8 @@ enum Mutation {
 
 fn mutation() -> impl Strategy<Value = Mutation> {
     prop_oneof![
-        4 => (any::<usize>(), 0..EXTREMES.len()).prop_map(|(k, v)| Mutation::Number(k, v)),
+        3 => (any::<usize>(), 0..EXTREMES.len()).prop_map(|(k, v)| Mutation::Number(k, v)),
+        2 => (any::<usize>(), 0..EXTREMES.len()).prop_map(|(k, v)| Mutation::PhysicsNumber(k, v)),
         1 => any::<usize>().prop_map(Mutation::DeleteChar),
         1 => (any::<usize>(), prop::sample::select(vec![',', '(', ')', '[', ']', ':', '"', '-', '9']))
             .prop_map(|(p, c)| Mutation::InsertChar(p, c)),
@@ -93,6 +98,22 @@ fn numbers(text: &str) -> Vec<(usize, usize)> {
     out
 }
 
+/// The byte range of the section `key` (as `heat:`) from its key to its closing parenthesis.
+fn section_span(text: &str, key: &str) -> Option<(usize, usize)> {
+    let start = text.find(&format!("\n    {key}"))?;
+    let open = start + text[start..].find('(')?;
+    let mut depth = 0;
+    for (i, c) in text[open..].char_indices() {
+        match c {
+            '(' => depth += 1,
+            ')' if depth == 1 => return Some((start, open + i + 1)),
+            ')' => depth -= 1,
+            _ => {}
+        }
+    }
+    None
+}
+
 fn char_boundary(text: &str, at: usize) -> usize {
     (0..=at.min(text.len()))
         .rev()
@@ -103,8 +124,15 @@ fn char_boundary(text: &str, at: usize) -> usize {
 fn apply(text: &str, m: &Mutation) -> String {
     let mut t = text.to_owned();
     match *m {
-        Mutation::Number(k, v) => {
-            let found = numbers(text);
+        Mutation::Number(k, v) | Mutation::PhysicsNumber(k, v) => {
+            let mut found = numbers(text);
+            let sections: Vec<(usize, usize)> = ["heat:", "wear:"]
+                .iter()
+                .filter_map(|key| section_span(text, key))
+                .collect();
+            if matches!(m, Mutation::PhysicsNumber(..)) && !sections.is_empty() {
+                found.retain(|&(a, _)| sections.iter().any(|&(from, to)| (from..to).contains(&a)));
+            }
             if let Some(&(a, b)) = found.get(k % found.len().max(1)) {
                 t.replace_range(a..b, EXTREMES[v]);
             }
@@ -142,7 +170,8 @@ fn first_changed_line(a: &str, b: &str) -> String {
     format!("line {}: {:?}", k + 1, lb.get(k).copied().unwrap_or(""))
 }
 
-/// Small scenes are also prepared (packed, bonded, placed); large ones only read.
+/// Small scenes are also built with their physics (packed, bonded, placed, heat and wear
+/// plugins made), as `run` builds them before its first step; large ones only read.
 const PREPARE_UP_TO: f64 = 4000.0;
 
 fn read_and_prepare(path: &Path, text: String) -> Result<(), String> {
@@ -154,7 +183,7 @@ fn read_and_prepare(path: &Path, text: String) -> Result<(), String> {
         .map(|sp| specimen_estimate(s.dimension, &sp.shape.0, &sp.packing).particles)
         .sum();
     if particles <= PREPARE_UP_TO {
-        prepare(&file).map_err(|e| e.to_string())?;
+        ready(&file).map_err(|e| e.to_string())?;
     }
     Ok(())
 }
@@ -180,10 +209,15 @@ fn rng() -> TestRng {
 fn check_case(path: &Path, text: &str, m: &Mutation) -> Option<String> {
     let mutated = apply(text, m);
     let change = first_changed_line(text, &mutated);
-    let started = Instant::now();
-    let outcome = std::panic::catch_unwind(|| read_and_prepare(path, mutated));
-    let took = started.elapsed();
     let place = format!("{}: {change}", path.display());
+    failure(place, || read_and_prepare(path, mutated))
+}
+
+/// What went wrong in `build`, if anything, with `place` in front.
+fn failure(place: String, build: impl FnOnce() -> Result<(), String>) -> Option<String> {
+    let started = Instant::now();
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(build));
+    let took = started.elapsed();
     match outcome {
         Err(_) => Some(format!("{place} panicked")),
         _ if took >= Duration::from_secs(30) => Some(format!("{place} took {took:?}")),
@@ -192,22 +226,79 @@ fn check_case(path: &Path, text: &str, m: &Mutation) -> Option<String> {
     }
 }
 
+/// The shipped tool material files with their texts.
+fn tool_materials() -> Vec<(PathBuf, String)> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir("scenes/materials/tools")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    paths.sort();
+    paths
+        .into_iter()
+        .map(|p| {
+            let text = std::fs::read_to_string(&p).unwrap();
+            (p, text)
+        })
+        .collect()
+}
+
+/// The small heated, wearing pick whose pick takes its heat and wear data from a copy of a tool
+/// material file mutated by `m`, built with its physics in a folder of its own.
+fn check_tool_material_case(material: &Path, text: &str, m: &Mutation) -> Option<String> {
+    let mutated = apply(text, m);
+    let place = format!(
+        "{}: {}",
+        material.display(),
+        first_changed_line(text, &mutated)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let scene_path = dir.path().join("scene.ron");
+    let scene = include_str!("scenes/small_pick_wear_2d.ron")
+        .replace("../../scenes/materials/tools/copper.ron", "tool.ron");
+    std::fs::write(&scene_path, scene).unwrap();
+    std::fs::write(dir.path().join("tool.ron"), mutated).unwrap();
+    failure(place, || {
+        let file = SceneFile::load(&scene_path).map_err(|e| e.to_string())?;
+        ready(&file).map(|_| ()).map_err(|e| e.to_string())
+    })
+}
+
+/// `count` cases drawn in order from the seeded generator, each a text of `texts` and a
+/// mutation.
+fn draw(texts: usize, count: usize) -> Vec<(usize, Mutation)> {
+    let mut runner = TestRunner::new_with_rng(Config::default(), rng());
+    let strategy = (0..texts, mutation());
+    (0..count)
+        .map(|_| strategy.new_tree(&mut runner).unwrap().current())
+        .collect()
+}
+
+/// `PROPTEST_CASES`, or `default`.
+fn case_count(default: usize) -> usize {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 /// The cases are drawn in order from the seeded generator and checked in parallel.
 #[test]
 fn no_mutated_scene_panics_or_hangs() {
     let scenes = scenes();
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(160);
-    let mut runner = TestRunner::new_with_rng(Config::default(), rng());
-    let strategy = (0..scenes.len(), mutation());
-    let drawn: Vec<(usize, Mutation)> = (0..cases)
-        .map(|_| strategy.new_tree(&mut runner).unwrap().current())
-        .collect();
-    let failures: Vec<String> = drawn
+    let failures: Vec<String> = draw(scenes.len(), case_count(160))
         .par_iter()
         .filter_map(|(k, m)| check_case(&scenes[*k].0, &scenes[*k].1, m))
+        .collect();
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn no_mutated_tool_material_panics_or_hangs() {
+    let materials = tool_materials();
+    let failures: Vec<String> = draw(materials.len(), case_count(160) / 3)
+        .par_iter()
+        .filter_map(|(k, m)| check_tool_material_case(&materials[*k].0, &materials[*k].1, m))
         .collect();
     assert!(failures.is_empty(), "{failures:#?}");
 }

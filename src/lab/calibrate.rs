@@ -435,7 +435,43 @@ pub fn sweep(
     stop: &AtomicBool,
     mut report: impl FnMut(&str),
 ) -> Result<Relationships, AppError> {
-    let dim = base.dimension;
+    let (elastic, ucs_packing) = elastic_rows(base, plan, stop, &mut report)?;
+    let (strength, brazilian_packing) = strength_rows(base, plan, stop, &mut report)?;
+    if elastic.len() < 2 || strength.len() < 2 {
+        return Err(AppError(format!(
+            "interrupted after {} of {} elastic and {} of {} strength rows: a table needs two of each, so nothing was written",
+            elastic.len(),
+            plan.kt_over_kn.len(),
+            strength.len(),
+            plan.rt_over_rn.len()
+        )));
+    }
+    if elastic.len() < plan.kt_over_kn.len() || strength.len() < plan.rt_over_rn.len() {
+        report(&format!(
+            "interrupted: the table keeps the {} elastic and {} strength rows finished",
+            elastic.len(),
+            strength.len()
+        ));
+    }
+    Ok(Relationships::of(
+        base,
+        elastic,
+        strength,
+        [
+            ucs_packing.expect("two elastic rows"),
+            brazilian_packing.expect("two strength rows"),
+        ],
+    ))
+}
+
+/// The elastic rows: E and ν of an unbreakable specimen at each of the plan's kt/kn, and the
+/// UCS packing; fewer rows when interrupted.
+fn elastic_rows(
+    base: &RockMaterial,
+    plan: &SweepPlan,
+    stop: &AtomicBool,
+    report: &mut impl FnMut(&str),
+) -> Result<(Vec<ElasticRow>, Option<PackingStats>), AppError> {
     let r = mean_radius(&base.packing.0);
     let (kn, rn) = (base.micro.kn.0, base.micro.rn.0);
     let mut elastic = Vec::new();
@@ -458,7 +494,7 @@ pub fn sweep(
         };
         let row = ElasticRow {
             kt_over_kn: q,
-            modulus_group: modulus_group(dim, e, kn, r),
+            modulus_group: modulus_group(base.dimension, e, kn, r),
             poisson_ratio: nu,
         };
         report(&format!(
@@ -469,7 +505,19 @@ pub fn sweep(
         ));
         elastic.push(row);
     }
-    let kt_over_kn = base.micro.kt.0 / kn;
+    Ok((elastic, ucs_packing))
+}
+
+/// The strength rows: σc and σt over the material's specimens at each of the plan's Rt/Rn, and
+/// the Brazilian packing; fewer rows when interrupted.
+fn strength_rows(
+    base: &RockMaterial,
+    plan: &SweepPlan,
+    stop: &AtomicBool,
+    report: &mut impl FnMut(&str),
+) -> Result<(Vec<StrengthRow>, Option<PackingStats>), AppError> {
+    let r = mean_radius(&base.packing.0);
+    let (kn, rn) = (base.micro.kn.0, base.micro.rn.0);
     let mut strength = Vec::new();
     let mut brazilian_packing = None;
     for &q in &plan.rt_over_rn {
@@ -495,8 +543,8 @@ pub fn sweep(
         let all_failed = |s: &LabSeries| s.specimens.iter().all(|r| r.failed);
         let row = StrengthRow {
             rt_over_rn: q,
-            compressive_group: strength_group(dim, c, rn, r),
-            tensile_group: strength_group(dim, t, rn, r),
+            compressive_group: strength_group(base.dimension, c, rn, r),
+            tensile_group: strength_group(base.dimension, t, rn, r),
         };
         report(&format!(
             "Rt/Rn = {q:<5}  sigma_c = {:.4} MPa  sigma_t = {:.4} MPa  ratio {:.3}{}",
@@ -512,59 +560,56 @@ pub fn sweep(
         ));
         strength.push(row);
     }
-    if elastic.len() < 2 || strength.len() < 2 {
-        return Err(AppError(format!(
-            "interrupted after {} of {} elastic and {} of {} strength rows: a table needs two of each, so nothing was written",
-            elastic.len(),
-            plan.kt_over_kn.len(),
-            strength.len(),
-            plan.rt_over_rn.len()
-        )));
-    }
-    if elastic.len() < plan.kt_over_kn.len() || strength.len() < plan.rt_over_rn.len() {
-        report(&format!(
-            "interrupted: the table keeps the {} elastic and {} strength rows finished",
-            elastic.len(),
-            strength.len()
-        ));
-    }
-    let (r_min, r_max) = radius_range(&base.packing.0);
-    let seed = match base.packing.0 {
-        PackingKind::Random { seed, .. } => seed,
-        PackingKind::Regular { .. } => 0,
-    };
-    let l = &base.lab;
-    Ok(Relationships {
-        dimension: dim,
-        definitions: match dim {
-            Dimension::D2 => "2D, unit thickness: modulus_group = E/kn (kn in Pa), strength groups = sigma*rbar/Rn (Rn in N/m), rbar = (r_min + r_max)/2",
-            Dimension::D3 => "3D: modulus_group = E*rbar/kn (kn in N/m), strength groups = sigma*rbar^2/Rn (Rn in N), rbar = (r_min + r_max)/2",
+    Ok((strength, brazilian_packing))
+}
+
+impl Relationships {
+    /// The table of `base`'s packing from its rows, with the UCS and Brazilian packings.
+    fn of(
+        base: &RockMaterial,
+        elastic: Vec<ElasticRow>,
+        strength: Vec<StrengthRow>,
+        [ucs_packing, brazilian_packing]: [PackingStats; 2],
+    ) -> Self {
+        let dim = base.dimension;
+        let (r_min, r_max) = radius_range(&base.packing.0);
+        let seed = match base.packing.0 {
+            PackingKind::Random { seed, .. } => seed,
+            PackingKind::Regular { .. } => 0,
+        };
+        let l = &base.lab;
+        Self {
+            dimension: dim,
+            definitions: match dim {
+                Dimension::D2 => "2D, unit thickness: modulus_group = E/kn (kn in Pa), strength groups = sigma*rbar/Rn (Rn in N/m), rbar = (r_min + r_max)/2",
+                Dimension::D3 => "3D: modulus_group = E*rbar/kn (kn in N/m), strength groups = sigma*rbar^2/Rn (Rn in N), rbar = (r_min + r_max)/2",
+            }
+            .into(),
+            r_min_m: r_min,
+            r_max_m: r_max,
+            seed,
+            bond_gap: base.bond_gap.0,
+            moment_radius_ratio: moment_radius_ratio(base),
+            moment_contribution: moment_contribution(base),
+            friction: base.micro.friction.0,
+            damping: format!("{:?}", base.damping.to_damping()),
+            strain_rate_per_s: l.strain_rate,
+            ucs_specimen_m: match dim {
+                Dimension::D2 => [l.ucs_width, l.ucs_height(), 1.0],
+                Dimension::D3 => [l.ucs_width, l.ucs_height(), l.ucs_width],
+            },
+            brazilian_specimen_m: match dim {
+                Dimension::D2 => [l.brazilian_diameter, l.brazilian_diameter, 1.0],
+                Dimension::D3 => [l.brazilian_diameter, l.brazilian_diameter, l.brazilian_thickness()],
+            },
+            ucs_packing,
+            brazilian_packing,
+            elastic,
+            strength_kt_over_kn: base.micro.kt.0 / base.micro.kn.0,
+            strength_specimens: base.lab.specimens,
+            strength,
         }
-        .into(),
-        r_min_m: r_min,
-        r_max_m: r_max,
-        seed,
-        bond_gap: base.bond_gap.0,
-        moment_radius_ratio: moment_radius_ratio(base),
-        moment_contribution: moment_contribution(base),
-        friction: base.micro.friction.0,
-        damping: format!("{:?}", base.damping.to_damping()),
-        strain_rate_per_s: l.strain_rate,
-        ucs_specimen_m: match dim {
-            Dimension::D2 => [l.ucs_width, l.ucs_height(), 1.0],
-            Dimension::D3 => [l.ucs_width, l.ucs_height(), l.ucs_width],
-        },
-        brazilian_specimen_m: match dim {
-            Dimension::D2 => [l.brazilian_diameter, l.brazilian_diameter, 1.0],
-            Dimension::D3 => [l.brazilian_diameter, l.brazilian_diameter, l.brazilian_thickness()],
-        },
-        ucs_packing: ucs_packing.expect("two elastic rows"),
-        brazilian_packing: brazilian_packing.expect("two strength rows"),
-        elastic,
-        strength_kt_over_kn: kt_over_kn,
-        strength_specimens: base.lab.specimens,
-        strength,
-    })
+    }
 }
 
 /// Which strength to match when σc/σt lies outside what the packing can give (or Rt/Rn is
@@ -670,6 +715,51 @@ pub fn calibrate(
     stop: &AtomicBool,
     mut report: impl FnMut(&str),
 ) -> Result<(RockMaterial, Calibration), AppError> {
+    check_table(base, table)?;
+    let search = Search::new(table, request);
+    let mut notes = search.notes(request);
+    for note in &notes {
+        report(&format!("note: {note}"));
+    }
+    let mut guess = search.first_guess(base, request);
+    let mut iterations: Vec<Iteration> = Vec::new();
+    let mut converged = false;
+    for k in 0..request.max_iterations {
+        let m = guess.material(base);
+        let measured = match measure(&m, stop) {
+            Ok(measured) => measured,
+            // Ctrl-C: the finished runs are kept and the best of them written.
+            Err(_) if stop.load(Ordering::Relaxed) && !iterations.is_empty() => {
+                let note = format!(
+                    "interrupted during run {}: the best of the {} finished runs is written",
+                    k + 1,
+                    iterations.len()
+                );
+                report(&format!("note: {note}"));
+                notes.push(note);
+                break;
+            }
+            Err(_) if stop.load(Ordering::Relaxed) => {
+                return Err(AppError(
+                    "calibration interrupted before its first verification run finished; nothing was written".into(),
+                ))
+            }
+            Err(e) => return Err(e),
+        };
+        let errors = relative_errors(&measured.mean, &search.target);
+        report(&guess.line(k, &errors));
+        iterations.push(guess.iteration(&measured));
+        if search.matched(&errors) {
+            converged = true;
+            break;
+        }
+        guess = search.next_guess(guess, &measured.mean, &iterations);
+    }
+    Ok(search.result(base, iterations, converged, notes))
+}
+
+/// Refuses a relationships table made for another dimension, bond gap or bond law than `base`.
+fn check_table(base: &RockMaterial, table: &Relationships) -> Result<(), AppError> {
     let dim = base.dimension;
     if table.dimension != dim {
         return Err(AppError(format!(
@@ -703,141 +793,202 @@ pub fn calibrate(
             law(base_law)
         )));
     }
-    let t = request.target;
-    let r = mean_radius(&base.packing.0);
-    let mut notes = Vec::new();
-    let (nu_lo, nu_hi) = table.poisson_range();
-    let nu_matched = request.kt_over_kn.is_none();
-    if nu_matched && !(nu_lo..=nu_hi).contains(&t.poisson_ratio) {
-        notes.push(format!(
-            "nu = {} lies outside {:.3}..{:.3}, what kt/kn = {}..{} give for this packing; kt/kn is taken at the nearer end",
-            t.poisson_ratio,
-            nu_lo,
-            nu_hi,
-            table.elastic[0].kt_over_kn,
-            table.elastic[table.elastic.len() - 1].kt_over_kn
-        ));
+    Ok(())
+}
+
+/// The micro parameters one verification run tries.
+#[derive(Clone, Copy, Debug)]
+struct Guess {
+    kn: f64,
+    kt_over_kn: f64,
+    rn: f64,
+    rt_over_rn: f64,
+}
+
+impl Guess {
+    fn material(&self, base: &RockMaterial) -> RockMaterial {
+        with_micro(
+            base,
+            self.kn,
+            self.kt_over_kn * self.kn,
+            self.rn,
+            self.rt_over_rn * self.rn,
+        )
     }
-    if let Some(q) = request.kt_over_kn {
-        notes.push(format!(
-            "kt/kn is fixed at {q}: nu follows from it (the table gives {:.3}) and is not matched",
-            table.poisson_at(q)
-        ));
+
+    fn iteration(&self, measured: &Measurement) -> Iteration {
+        Iteration {
+            kn: self.kn,
+            kt: self.kt_over_kn * self.kn,
+            rn: self.rn,
+            rt: self.rt_over_rn * self.rn,
+            achieved: measured.mean,
+            scatter: measured.std,
+            specimens: measured.specimens,
+        }
     }
-    let mut kt_over_kn = request
-        .kt_over_kn
-        .unwrap_or_else(|| table.kt_over_kn_for(t.poisson_ratio));
-    let mut kn = kn_for(
-        dim,
-        t.young_modulus_pa,
-        table.modulus_group_at(kt_over_kn),
-        r,
-    );
-    let ratio = t.compressive_strength_pa / t.tensile_strength_pa;
-    let (q_lo, q_hi) = table.ratio_range();
-    let reachable = (q_lo * 0.97..=q_hi * 1.03).contains(&ratio);
-    if !reachable && request.rt_over_rn.is_none() {
-        notes.push(format!(
-            "sigma_c/sigma_t = {ratio:.2} lies outside {q_lo:.2}..{q_hi:.2}, what Rt/Rn = {}..{} give for this packing: both strengths cannot be met with this bond model; {}",
-            table.strength[0].rt_over_rn,
-            table.strength[table.strength.len() - 1].rt_over_rn,
-            match request.priority {
-                StrengthPriority::Tensile => "the tensile strength is matched",
-                StrengthPriority::Compressive => "the compressive strength is matched",
-                StrengthPriority::Balanced =>
-                    "their geometric mean is matched, each missing by about half the ratio's miss",
-            }
-        ));
-    }
-    let mut rt_over_rn = request
-        .rt_over_rn
-        .unwrap_or_else(|| table.rt_over_rn_for_ratio(ratio));
-    let (c_group, t_group) = table.strength_groups_at(rt_over_rn);
-    // Both strengths are matched when Rt/Rn is free and the table can give their ratio: their
-    // geometric mean sets Rn, their ratio Rt/Rn.
-    let both = reachable && request.rt_over_rn.is_none();
-    let priority = if both {
-        StrengthPriority::Balanced
-    } else {
-        request.priority
-    };
-    let (rn_tensile, rn_compressive) = (
-        rn_for(dim, t.tensile_strength_pa, t_group, r),
-        rn_for(dim, t.compressive_strength_pa, c_group, r),
-    );
-    let mut rn = match priority {
-        StrengthPriority::Tensile => rn_tensile,
-        StrengthPriority::Compressive => rn_compressive,
-        StrengthPriority::Balanced => (rn_tensile * rn_compressive).sqrt(),
-    };
-    for note in &notes {
-        report(&format!("note: {note}"));
-    }
-    let mut iterations: Vec<Iteration> = Vec::new();
-    let mut converged = false;
-    for k in 0..request.max_iterations {
-        let m = with_micro(base, kn, kt_over_kn * kn, rn, rt_over_rn * rn);
-        let measured = match measure(&m, stop) {
-            Ok(measured) => measured,
-            // Ctrl-C: the finished runs are kept and the best of them written.
-            Err(_) if stop.load(Ordering::Relaxed) && !iterations.is_empty() => {
-                let note = format!(
-                    "interrupted during run {}: the best of the {} finished runs is written",
-                    k + 1,
-                    iterations.len()
-                );
-                report(&format!("note: {note}"));
-                notes.push(note);
-                break;
-            }
-            Err(_) if stop.load(Ordering::Relaxed) => {
-                return Err(AppError(
-                    "calibration interrupted before its first verification run finished; nothing was written".into(),
-                ))
-            }
-            Err(e) => return Err(e),
-        };
-        let achieved = measured.mean;
-        let errors = relative_errors(&achieved, &t);
-        report(&format!(
+
+    /// The progress line of run `k` (from 0) with the relative errors of E, ν, σc, σt.
+    fn line(&self, k: usize, errors: &[f64; 4]) -> String {
+        format!(
             "run {}: kn = {:.5e}  kt/kn = {:.4}  Rn = {:.5e}  Rt/Rn = {:.3}  ->  E {:+.1} %  nu {:+.1} %  sigma_c {:+.1} %  sigma_t {:+.1} %",
             k + 1,
-            kn,
-            kt_over_kn,
-            rn,
-            rt_over_rn,
+            self.kn,
+            self.kt_over_kn,
+            self.rn,
+            self.rt_over_rn,
             100.0 * errors[0],
             100.0 * errors[1],
             100.0 * errors[2],
             100.0 * errors[3]
-        ));
-        iterations.push(Iteration {
-            kn,
-            kt: kt_over_kn * kn,
-            rn,
-            rt: rt_over_rn * rn,
-            achieved,
-            scatter: measured.std,
-            specimens: measured.specimens,
+        )
+    }
+}
+
+/// What a calibration searches for and how: the target, the table it steps along, which
+/// strengths it matches and whether ν is matched.
+struct Search<'a> {
+    table: &'a Relationships,
+    target: MacroProperties,
+    tolerance: f64,
+    /// ν lies in what kt/kn can give, between these.
+    nu_range: (f64, f64),
+    /// kt/kn is free, so ν is matched.
+    nu_matched: bool,
+    /// Rt/Rn is free and the table can give σc/σt: both strengths are matched.
+    both: bool,
+    priority: StrengthPriority,
+}
+
+impl<'a> Search<'a> {
+    fn new(table: &'a Relationships, request: &CalibrationRequest) -> Self {
+        let t = request.target;
+        let (q_lo, q_hi) = table.ratio_range();
+        let ratio = t.compressive_strength_pa / t.tensile_strength_pa;
+        let reachable = (q_lo * 0.97..=q_hi * 1.03).contains(&ratio);
+        // Both strengths are matched when Rt/Rn is free and the table can give their ratio:
+        // their geometric mean sets Rn, their ratio Rt/Rn.
+        let both = reachable && request.rt_over_rn.is_none();
+        Self {
+            table,
+            target: t,
+            tolerance: request.tolerance,
+            nu_range: table.poisson_range(),
+            nu_matched: request.kt_over_kn.is_none(),
+            both,
+            priority: if both {
+                StrengthPriority::Balanced
+            } else {
+                request.priority
+            },
+        }
+    }
+
+    fn nu_reachable(&self) -> bool {
+        (self.nu_range.0..=self.nu_range.1).contains(&self.target.poisson_ratio)
+    }
+
+    /// Why a target cannot be met, or is not matched.
+    fn notes(&self, request: &CalibrationRequest) -> Vec<String> {
+        let (t, table) = (&self.target, self.table);
+        let mut notes = Vec::new();
+        if self.nu_matched && !self.nu_reachable() {
+            notes.push(format!(
+                "nu = {} lies outside {:.3}..{:.3}, what kt/kn = {}..{} give for this packing; kt/kn is taken at the nearer end",
+                t.poisson_ratio,
+                self.nu_range.0,
+                self.nu_range.1,
+                table.elastic[0].kt_over_kn,
+                table.elastic[table.elastic.len() - 1].kt_over_kn
+            ));
+        }
+        if let Some(q) = request.kt_over_kn {
+            notes.push(format!(
+                "kt/kn is fixed at {q}: nu follows from it (the table gives {:.3}) and is not matched",
+                table.poisson_at(q)
+            ));
+        }
+        let ratio = t.compressive_strength_pa / t.tensile_strength_pa;
+        let (q_lo, q_hi) = table.ratio_range();
+        let reachable = (q_lo * 0.97..=q_hi * 1.03).contains(&ratio);
+        if !reachable && request.rt_over_rn.is_none() {
+            notes.push(format!(
+                "sigma_c/sigma_t = {ratio:.2} lies outside {q_lo:.2}..{q_hi:.2}, what Rt/Rn = {}..{} give for this packing: both strengths cannot be met with this bond model; {}",
+                table.strength[0].rt_over_rn,
+                table.strength[table.strength.len() - 1].rt_over_rn,
+                match request.priority {
+                    StrengthPriority::Tensile => "the tensile strength is matched",
+                    StrengthPriority::Compressive => "the compressive strength is matched",
+                    StrengthPriority::Balanced =>
+                        "their geometric mean is matched, each missing by about half the ratio's miss",
+                }
+            ));
+        }
+        notes
+    }
+
+    /// The micro parameters the relationships give for the target.
+    fn first_guess(&self, base: &RockMaterial, request: &CalibrationRequest) -> Guess {
+        let (t, table) = (&self.target, self.table);
+        let dim = base.dimension;
+        let r = mean_radius(&base.packing.0);
+        let kt_over_kn = request
+            .kt_over_kn
+            .unwrap_or_else(|| table.kt_over_kn_for(t.poisson_ratio));
+        let kn = kn_for(
+            dim,
+            t.young_modulus_pa,
+            table.modulus_group_at(kt_over_kn),
+            r,
+        );
+        let rt_over_rn = request.rt_over_rn.unwrap_or_else(|| {
+            table.rt_over_rn_for_ratio(t.compressive_strength_pa / t.tensile_strength_pa)
         });
-        let matched = |e: f64| e.abs() <= request.tolerance;
-        let strengths_ok = match priority {
+        let (c_group, t_group) = table.strength_groups_at(rt_over_rn);
+        let (rn_tensile, rn_compressive) = (
+            rn_for(dim, t.tensile_strength_pa, t_group, r),
+            rn_for(dim, t.compressive_strength_pa, c_group, r),
+        );
+        let rn = match self.priority {
+            StrengthPriority::Tensile => rn_tensile,
+            StrengthPriority::Compressive => rn_compressive,
+            StrengthPriority::Balanced => (rn_tensile * rn_compressive).sqrt(),
+        };
+        Guess {
+            kn,
+            kt_over_kn,
+            rn,
+            rt_over_rn,
+        }
+    }
+
+    /// Whether a run with these relative errors of E, ν, σc, σt meets the target.
+    fn matched(&self, errors: &[f64; 4]) -> bool {
+        let matched = |e: f64| e.abs() <= self.tolerance;
+        let strengths_ok = match self.priority {
             StrengthPriority::Tensile => matched(errors[3]),
             StrengthPriority::Compressive => matched(errors[2]),
             StrengthPriority::Balanced => matched(errors[2]) && matched(errors[3]),
         };
-        let nu_ok =
-            !nu_matched || matched(errors[1]) || !(nu_lo..=nu_hi).contains(&t.poisson_ratio);
-        if matched(errors[0]) && nu_ok && strengths_ok {
-            converged = true;
-            break;
-        }
+        let nu_ok = !self.nu_matched || matched(errors[1]) || !self.nu_reachable();
+        matched(errors[0]) && nu_ok && strengths_ok
+    }
+
+    /// The next run's parameters, from the last one's and what it `achieved`.
+    fn next_guess(&self, last: Guess, achieved: &MacroProperties, runs: &[Iteration]) -> Guess {
+        let (t, table) = (&self.target, self.table);
+        let Guess {
+            mut kn,
+            mut kt_over_kn,
+            mut rn,
+            mut rt_over_rn,
+        } = last;
         // ν depends on kt/kn alone: step along the table's local slope.
         let h = 0.02;
         let dnu = (table.poisson_at(kt_over_kn + h) - table.poisson_at((kt_over_kn - h).max(0.0)))
             / (kt_over_kn + h - (kt_over_kn - h).max(0.0));
         let old_group = table.modulus_group_at(kt_over_kn);
-        if nu_matched && dnu < 0.0 {
+        if self.nu_matched && dnu < 0.0 {
             let (lo, hi) = (
                 table.elastic[0].kt_over_kn,
                 table.elastic[table.elastic.len() - 1].kt_over_kn,
@@ -854,20 +1005,19 @@ pub fn calibrate(
             t.tensile_strength_pa / achieved.tensile_strength_pa,
             t.compressive_strength_pa / achieved.compressive_strength_pa,
         );
-        rn *= match priority {
+        rn *= match self.priority {
             StrengthPriority::Tensile => tensile,
             StrengthPriority::Compressive => compressive,
             StrengthPriority::Balanced => (tensile * compressive).sqrt(),
         };
-        if both {
+        if self.both {
             let ratio_of = |q: f64| {
                 let (c, t) = table.strength_groups_at(q);
                 c / t
             };
             let local = (ratio_of(rt_over_rn * 1.1).ln() - ratio_of(rt_over_rn / 1.1).ln())
                 / (2.0 * 1.1f64.ln());
-            let slope = ratio_slope(&iterations, local, table.mean_ratio_slope());
-            if let Some(slope) = slope {
+            if let Some(slope) = ratio_slope(runs, local, table.mean_ratio_slope()) {
                 let step = (compressive / tensile).ln() / slope;
                 let (c0, t0) = table.strength_groups_at(rt_over_rn);
                 rt_over_rn *= step.clamp(-1.0, 1.0).exp();
@@ -876,42 +1026,57 @@ pub fn calibrate(
                 rn *= ((c0 * t0) / (c1 * t1)).sqrt();
             }
         }
+        Guess {
+            kn,
+            kt_over_kn,
+            rn,
+            rt_over_rn,
+        }
     }
-    let best = *iterations
-        .iter()
-        .min_by(|a, b| {
-            // The largest miss among the matched properties (ν is not one at fixed kt/kn).
-            let score = |i: &Iteration| {
-                relative_errors(&i.achieved, &t)
-                    .iter()
-                    .enumerate()
-                    .filter(|&(k, _)| nu_matched || k != 1)
-                    .fold(0.0f64, |m, (_, e)| m.max(e.abs()))
-            };
-            score(a).total_cmp(&score(b))
-        })
-        .expect("at least one iteration");
-    let last = *iterations.last().expect("at least one iteration");
-    let chosen = if converged { last } else { best };
-    let mut material = with_micro(base, chosen.kn, chosen.kt, chosen.rn, chosen.rt);
-    material.measured = Some(chosen.achieved);
-    let calibration = Calibration {
-        material: RockMaterialSummary {
-            kn: chosen.kn,
-            kt: chosen.kt,
-            rn: chosen.rn,
-            rt: chosen.rt,
-        },
-        target: t,
-        achieved: chosen.achieved,
-        scatter: chosen.scatter,
-        specimens: chosen.specimens,
-        errors: relative_errors(&chosen.achieved, &t),
-        converged,
-        notes,
-        iterations,
-    };
-    Ok((material, calibration))
+
+    /// The largest miss among the matched properties (ν is not one at fixed kt/kn).
+    fn score(&self, run: &Iteration) -> f64 {
+        relative_errors(&run.achieved, &self.target)
+            .iter()
+            .enumerate()
+            .filter(|&(k, _)| self.nu_matched || k != 1)
+            .fold(0.0f64, |m, (_, e)| m.max(e.abs()))
+    }
+
+    /// The material of the last run if it converged, else of the best one, and the record.
+    fn result(
+        &self,
+        base: &RockMaterial,
+        iterations: Vec<Iteration>,
+        converged: bool,
+        notes: Vec<String>,
+    ) -> (RockMaterial, Calibration) {
+        let best = *iterations
+            .iter()
+            .min_by(|a, b| self.score(a).total_cmp(&self.score(b)))
+            .expect("at least one iteration");
+        let last = *iterations.last().expect("at least one iteration");
+        let chosen = if converged { last } else { best };
+        let mut material = with_micro(base, chosen.kn, chosen.kt, chosen.rn, chosen.rt);
+        material.measured = Some(chosen.achieved);
+        let calibration = Calibration {
+            material: RockMaterialSummary {
+                kn: chosen.kn,
+                kt: chosen.kt,
+                rn: chosen.rn,
+                rt: chosen.rt,
+            },
+            target: self.target,
+            achieved: chosen.achieved,
+            scatter: chosen.scatter,
+            specimens: chosen.specimens,
+            errors: relative_errors(&chosen.achieved, &self.target),
+            converged,
+            notes,
+            iterations,
+        };
+        (material, calibration)
+    }
 }
 
 /// Parses targets such as `E=18.69GPa,nu=0.23,sigma_c=127.8MPa,sigma_t=12.3MPa` (units Pa, kPa,

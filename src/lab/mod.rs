@@ -15,6 +15,7 @@
 //!   particles) and t the thickness (1 m in 2D).
 
 pub mod calibrate;
+pub mod calibrate_command;
 pub mod conductivity;
 pub mod series;
 
@@ -29,7 +30,7 @@ use rockcut_systems::fragments::Clusters;
 use rockcut_systems::packing::{Axis, PackingKind, PackingStats, Region};
 use rockcut_systems::params::Dimension;
 use rockcut_systems::particles::Particles;
-use rockcut_systems::Simulation;
+use rockcut_systems::{AssemblySetup, Simulation};
 
 use crate::csv_table::table;
 use crate::error::AppError;
@@ -439,37 +440,13 @@ pub fn run_lab(
     opts: &LabOptions,
     stop: &AtomicBool,
 ) -> Result<LabResult, AppError> {
-    let material = &file.material;
     let (spec, mut prepared) = prepare_specimen(file, test)?;
-    // The platens start on the specimen's outermost particles, so the loading starts at once
-    // (a packing leaves up to a particle's size of space below the shape's faces).
-    let p = &prepared.setup.particles;
-    let (bottom, top) = (0..p.len()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), i| {
-        (
-            lo.min(p.position[i].y - p.radius[i]),
-            hi.max(p.position[i].y + p.radius[i]),
-        )
-    });
-    for (wall, y) in prepared.setup.walls.iter_mut().zip([bottom, top]) {
-        wall.origin.y = y;
-        wall.point = wall.origin;
-    }
-    let loaded_height = top - bottom;
-    // The Brazilian disc's axis, in the x–y plane of the loading.
-    let disc_centre = DVec3::new(0.5 * spec.size[0], 0.5 * spec.size[0], 0.0);
+    let loaded_height = seat_platens(&mut prepared.setup);
     let packing = prepared.packings[0];
     let dt = prepared.setup.dt;
-    let strain_rate = material.lab.strain_rate;
     let mut sim = crate::scene::setup::simulation(prepared.setup, prepared.bond_plugins);
-    let gauges =
-        (test == LabTest::Ucs).then(|| Gauges::new(sim.particles(), &spec, material.dimension));
-    if gauges.as_ref().is_some_and(|g| !g.usable()) {
-        return Err(AppError(format!(
-            "{}: the UCS specimen ({} particles) is too small to place strain gauges; use a larger lab.ucs_width or smaller radii",
-            file.path.display(),
-            sim.particles().len()
-        )));
-    }
+    let rig = Rig::new(file, test, spec, &sim, loaded_height)?;
+    let max_steps = (opts.max_platen_strain / (file.material.lab.strain_rate * dt)).ceil() as u64;
     let rec = match (&opts.rerun, &opts.recording) {
         (RerunMode::Off, _) => None,
         (mode, path) => {
@@ -479,9 +456,6 @@ pub fn run_lab(
             open_stream(mode, &path)?
         }
     };
-    let max_steps = (opts.max_platen_strain / (strain_rate * dt)).ceil() as u64;
-    // About 2·10⁻⁶ platen strain between samples: a few thousand points before a typical peak.
-    let sample_every = ((2e-6 / (strain_rate * dt)).floor() as u64).max(1);
     if let Some(rec) = &rec {
         attach_logger(
             &mut sim,
@@ -490,38 +464,159 @@ pub fn run_lab(
             ColorBy::Damage,
         )?;
     }
-    let bonds_initial = sim.bonds().list.len();
-    let area = match (test, material.dimension) {
-        (LabTest::Ucs, Dimension::D2) => spec.size[0],
-        (LabTest::Ucs, Dimension::D3) => std::f64::consts::PI * 0.25 * spec.size[0].powi(2),
-        (LabTest::Brazilian, _) => 0.5 * std::f64::consts::PI * spec.size[0] * spec.size[2],
-    };
-    let mut curve = Vec::new();
-    let mut peak = CurvePoint::default();
-    let mut failed = false;
-    let mut broken_at_last_check = 0;
-    let mut completed = true;
-    let expected_steps = expected_failure_strain(test, material).map_or(max_steps, |strain| {
-        ((1.3 * strain / (strain_rate * dt)).ceil() as u64).clamp(1, max_steps)
-    });
-    let mut progress = Progress::new(expected_steps, opts.progress).up_to(max_steps);
     let started = Instant::now();
-    for step in 1..=max_steps {
-        if stop.load(Ordering::Relaxed) {
-            completed = false;
-            break;
-        }
-        sim.step();
-        progress.update(&sim);
-        if step % sample_every != 0 {
-            continue;
-        }
-        if let Some(i) = sim.particles().first_non_finite() {
+    let loading = rig.load(&mut sim, opts, stop, max_steps)?;
+    let wall_seconds = started.elapsed().as_secs_f64();
+    let result = rig.result(&sim, loading, packing, wall_seconds);
+    if let Some(rec) = rec {
+        close_stream(&mut sim, rec, &opts.rerun);
+    }
+    Ok(result)
+}
+
+/// Moves the platens onto the specimen's outermost particles, so that the loading starts at
+/// once (a packing leaves up to a particle's size of space below the shape's faces); the height
+/// between them (m).
+fn seat_platens(setup: &mut AssemblySetup) -> f64 {
+    let p = &setup.particles;
+    let (bottom, top) = (0..p.len()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), i| {
+        (
+            lo.min(p.position[i].y - p.radius[i]),
+            hi.max(p.position[i].y + p.radius[i]),
+        )
+    });
+    for (wall, y) in setup.walls.iter_mut().zip([bottom, top]) {
+        wall.origin.y = y;
+        wall.point = wall.origin;
+    }
+    top - bottom
+}
+
+/// A test's fixed facts, which every sample of its loading reads.
+struct Rig<'a> {
+    file: &'a MaterialFile,
+    test: LabTest,
+    spec: Specimen,
+    /// The UCS specimen's strain gauges.
+    gauges: Option<Gauges>,
+    loaded_height: f64,
+    /// The area the load is spread over for the stress (m², 2D per m).
+    area: f64,
+    /// The Brazilian disc's axis, in the x–y plane of the loading.
+    disc_centre: DVec3,
+    bonds_initial: usize,
+}
+
+/// The loading's record: the curve, its peak, and whether the specimen failed and the test ran
+/// to its end.
+struct Loading {
+    curve: Vec<CurvePoint>,
+    peak: CurvePoint,
+    failed: bool,
+    completed: bool,
+}
+
+impl<'a> Rig<'a> {
+    fn new(
+        file: &'a MaterialFile,
+        test: LabTest,
+        spec: Specimen,
+        sim: &Simulation,
+        loaded_height: f64,
+    ) -> Result<Self, AppError> {
+        let dim = file.material.dimension;
+        let gauges = (test == LabTest::Ucs).then(|| Gauges::new(sim.particles(), &spec, dim));
+        if gauges.as_ref().is_some_and(|g| !g.usable()) {
             return Err(AppError(format!(
-                "{}: the {test:?} test went unstable at step {step} (particle {i}); lower the stiffness or check the micro parameters",
-                file.path.display()
+                "{}: the UCS specimen ({} particles) is too small to place strain gauges; use a larger lab.ucs_width or smaller radii",
+                file.path.display(),
+                sim.particles().len()
             )));
         }
+        let area = match (test, dim) {
+            (LabTest::Ucs, Dimension::D2) => spec.size[0],
+            (LabTest::Ucs, Dimension::D3) => std::f64::consts::PI * 0.25 * spec.size[0].powi(2),
+            (LabTest::Brazilian, _) => 0.5 * std::f64::consts::PI * spec.size[0] * spec.size[2],
+        };
+        Ok(Self {
+            file,
+            test,
+            disc_centre: DVec3::new(0.5 * spec.size[0], 0.5 * spec.size[0], 0.0),
+            spec,
+            gauges,
+            loaded_height,
+            area,
+            bonds_initial: sim.bonds().list.len(),
+        })
+    }
+
+    /// Steps the platens together until the specimen fails, `max_steps` pass or `stop` is set,
+    /// sampling the curve every 2·10⁻⁶ of platen strain (a few thousand points before a
+    /// typical peak).
+    fn load(
+        &self,
+        sim: &mut Simulation,
+        opts: &LabOptions,
+        stop: &AtomicBool,
+        max_steps: u64,
+    ) -> Result<Loading, AppError> {
+        let material = &self.file.material;
+        let strain_step = material.lab.strain_rate * sim.clock().dt;
+        let sample_every = ((2e-6 / strain_step).floor() as u64).max(1);
+        let expected_steps = expected_failure_strain(self.test, material)
+            .map_or(max_steps, |strain| {
+                ((1.3 * strain / strain_step).ceil() as u64).clamp(1, max_steps)
+            });
+        let mut progress = Progress::new(expected_steps, opts.progress).up_to(max_steps);
+        let mut loading = Loading {
+            curve: Vec::new(),
+            peak: CurvePoint::default(),
+            failed: false,
+            completed: true,
+        };
+        let mut broken_at_last_check = 0;
+        for step in 1..=max_steps {
+            if stop.load(Ordering::Relaxed) {
+                loading.completed = false;
+                break;
+            }
+            sim.step();
+            progress.update(sim);
+            if step % sample_every != 0 {
+                continue;
+            }
+            if let Some(i) = sim.particles().first_non_finite() {
+                return Err(AppError(format!(
+                    "{}: the {:?} test went unstable at step {step} (particle {i}); lower the stiffness or check the micro parameters",
+                    self.file.path.display(),
+                    self.test
+                )));
+            }
+            let point = self.sample(sim);
+            loading.curve.push(point);
+            if point.force_n > loading.peak.force_n {
+                loading.peak = point;
+            }
+            if self.past_failure(sim, &point, &loading.peak) {
+                loading.failed = true;
+                break;
+            }
+            // A Brazilian disc has failed once it has split: after that its halves, squeezed
+            // flat between the platens, may carry more than the splitting load, which is σt's.
+            if self.test == LabTest::Brazilian && point.bonds_broken != broken_at_last_check {
+                broken_at_last_check = point.bonds_broken;
+                if split(sim) {
+                    loading.failed = true;
+                    break;
+                }
+            }
+        }
+        progress.finish();
+        Ok(loading)
+    }
+
+    /// The platens' load, stress and strain now.
+    fn sample(&self, sim: &Simulation) -> CurvePoint {
         let walls = sim.walls();
         let force = -0.5
             * walls
@@ -532,134 +627,157 @@ pub fn run_lab(
             .iter()
             .map(|(w, _)| (w.point - w.origin).length())
             .sum();
-        let (axial_strain, lateral_strain) = gauges
+        let (axial_strain, lateral_strain) = self
+            .gauges
             .as_ref()
             .map_or((0.0, 0.0), |g| g.strains(sim.particles()));
-        let broken = sim.bonds().broken_count();
-        let point = CurvePoint {
+        CurvePoint {
             time_s: sim.clock().time,
-            platen_strain: approach / loaded_height,
+            platen_strain: approach / self.loaded_height,
             axial_strain,
             lateral_strain,
             force_n: force,
-            stress_pa: force / area,
-            bonds_broken: broken,
-        };
-        curve.push(point);
-        if point.force_n > peak.force_n {
-            peak = point;
+            stress_pa: force / self.area,
+            bonds_broken: sim.bonds().broken_count(),
         }
-        // Failure: with bonds broken, the load has dropped well below its peak or has not come
-        // back to it for a long stretch of strain (a residual plateau). A Brazilian disc's load
-        // also drops when a particle under a platen breaks away; that is no failure unless the
-        // centre has cracked, and the platen reloads the disc.
+    }
+
+    /// Failure: with bonds broken, the load has dropped well below its peak or has not come
+    /// back to it for a long stretch of strain (a residual plateau). A Brazilian disc's load
+    /// also drops when a particle under a platen breaks away; that is no failure unless the
+    /// centre has cracked, and the platen reloads the disc.
+    fn past_failure(&self, sim: &Simulation, point: &CurvePoint, peak: &CurvePoint) -> bool {
         let plateau = point.platen_strain > PLATEAU_FACTOR * peak.platen_strain
             && point.platen_strain - peak.platen_strain > PLATEAU_STRAIN;
-        let dropped = point.force_n < material.lab.stop_fraction * peak.force_n
-            && (test == LabTest::Ucs || centre_cracked(&sim, disc_centre, spec.size[0]));
-        let past_peak = plateau || dropped;
-        if past_peak && broken * 200 >= bonds_initial {
-            failed = true;
-            break;
-        }
-        // A Brazilian disc has failed once it has split: after that its halves, squeezed flat
-        // between the platens, may carry more than the splitting load, which is σt's.
-        if test == LabTest::Brazilian && broken != broken_at_last_check {
-            broken_at_last_check = broken;
-            if split(&sim) {
-                failed = true;
-                break;
-            }
+        let dropped = point.force_n < self.file.material.lab.stop_fraction * peak.force_n
+            && (self.test == LabTest::Ucs
+                || centre_cracked(sim, self.disc_centre, self.spec.size[0]));
+        (plateau || dropped) && point.bonds_broken * 200 >= self.bonds_initial
+    }
+
+    /// Of a Brazilian disc's broken bonds, the fraction within a sixth of its diameter of the
+    /// loaded diameter.
+    fn broken_near_loaded_diameter(&self, sim: &Simulation) -> Option<f64> {
+        (self.test == LabTest::Brazilian).then(|| {
+            let d = self.spec.size[0];
+            let broken: Vec<f64> = sim
+                .bonds()
+                .broken_midpoints(sim.particles())
+                .map(|m| m.x)
+                .collect();
+            let near = broken
+                .iter()
+                .filter(|&&x| (x - 0.5 * d).abs() <= d / 6.0)
+                .count();
+            near as f64 / broken.len().max(1) as f64
+        })
+    }
+
+    fn result(
+        &self,
+        sim: &Simulation,
+        loading: Loading,
+        packing: PackingStats,
+        wall_seconds: f64,
+    ) -> LabResult {
+        let (test, spec, material) = (self.test, &self.spec, &self.file.material);
+        let peak = loading.peak;
+        let fit = ElasticFit::of(test, &loading.curve, &peak);
+        let strain_rate = material.lab.strain_rate;
+        LabResult {
+            broken_near_loaded_diameter: self.broken_near_loaded_diameter(sim),
+            test,
+            material: material.name.clone(),
+            dimension: material.dimension,
+            failed: loading.failed,
+            completed: loading.completed,
+            specimen_size_m: spec.size,
+            packing,
+            particles: sim.particles().len(),
+            bonds_initial: self.bonds_initial,
+            bonds_broken: sim.bonds().broken_count(),
+            bonds_broken_by_moment: sim
+                .world
+                .get::<rockcut_systems::bond_moments::BondMoments>(sim.assembly())
+                .map(|m| m.broken_by_moment),
+            strain_rate_per_s: strain_rate,
+            platen_speed_m_per_s: 0.5 * strain_rate * spec.height,
+            dt_s: sim.clock().dt,
+            steps: sim.clock().step,
+            wall_seconds,
+            young_modulus_pa: fit.young,
+            poisson_ratio: fit.poisson,
+            peak_stress_pa: (test == LabTest::Ucs).then_some(peak.stress_pa),
+            tensile_strength_pa: (test == LabTest::Brazilian)
+                .then(|| brazilian_tensile_strength(peak.force_n, spec.size[0], spec.size[2])),
+            peak_force_n: peak.force_n,
+            platen_strain_at_peak: peak.platen_strain,
+            axial_strain_at_peak: (test == LabTest::Ucs).then_some(peak.axial_strain),
+            damage_onset_stress_pa: fit.damage_onset,
+            fit_window: fit.window,
+            fit_points: fit.points,
+            curve: loading.curve,
         }
     }
-    progress.finish();
-    let wall_seconds = started.elapsed().as_secs_f64();
-    let steps = sim.clock().step;
-    let loading_branch = || curve.iter().take_while(|c| c.time_s <= peak.time_s);
-    let damage_onset = loading_branch()
-        .find(|c| c.bonds_broken > 0)
-        .map(|c| c.stress_pa);
-    let in_window = |c: &&CurvePoint| {
-        c.stress_pa >= FIT_FROM * peak.stress_pa && c.stress_pa <= FIT_TO * peak.stress_pa
-    };
-    let mut loading: Vec<&CurvePoint> = loading_branch()
-        .take_while(|c| c.bonds_broken == 0)
-        .filter(in_window)
-        .collect();
-    if loading.len() < MIN_FIT_POINTS {
-        loading = loading_branch().filter(in_window).collect();
-    }
-    let fit_window = [
-        FIT_FROM,
-        loading
-            .iter()
-            .map(|c| c.stress_pa / peak.stress_pa)
-            .fold(FIT_FROM, f64::max),
-    ];
-    let (young, poisson) = match test {
-        LabTest::Ucs => {
-            let stress: Vec<_> = loading
-                .iter()
-                .map(|c| (c.axial_strain, c.stress_pa))
-                .collect();
-            let lateral: Vec<_> = loading
-                .iter()
-                .map(|c| (c.axial_strain, c.lateral_strain))
-                .collect();
-            (slope(&stress), slope(&lateral))
-        }
-        LabTest::Brazilian => (None, None),
-    };
-    let broken_near_loaded_diameter = (test == LabTest::Brazilian).then(|| {
-        let broken: Vec<f64> = sim
-            .bonds()
-            .broken_midpoints(sim.particles())
-            .map(|m| m.x)
+}
+
+/// E and ν fitted to the loading branch between [`FIT_FROM`] and [`FIT_TO`] of the peak stress,
+/// before the first bond breaks where that leaves [`MIN_FIT_POINTS`].
+struct ElasticFit {
+    young: Option<f64>,
+    poisson: Option<f64>,
+    /// The stress at which the first bond broke.
+    damage_onset: Option<f64>,
+    /// The fitted stretch, as fractions of the peak stress.
+    window: [f64; 2],
+    points: usize,
+}
+
+impl ElasticFit {
+    fn of(test: LabTest, curve: &[CurvePoint], peak: &CurvePoint) -> Self {
+        let loading_branch = || curve.iter().take_while(|c| c.time_s <= peak.time_s);
+        let damage_onset = loading_branch()
+            .find(|c| c.bonds_broken > 0)
+            .map(|c| c.stress_pa);
+        let in_window = |c: &&CurvePoint| {
+            c.stress_pa >= FIT_FROM * peak.stress_pa && c.stress_pa <= FIT_TO * peak.stress_pa
+        };
+        let mut loading: Vec<&CurvePoint> = loading_branch()
+            .take_while(|c| c.bonds_broken == 0)
+            .filter(in_window)
             .collect();
-        let near = broken
-            .iter()
-            .filter(|&&x| (x - 0.5 * spec.size[0]).abs() <= spec.size[0] / 6.0)
-            .count();
-        near as f64 / broken.len().max(1) as f64
-    });
-    let result = LabResult {
-        broken_near_loaded_diameter,
-        test,
-        material: material.name.clone(),
-        dimension: material.dimension,
-        failed,
-        completed,
-        specimen_size_m: spec.size,
-        packing,
-        particles: sim.particles().len(),
-        bonds_initial,
-        bonds_broken: sim.bonds().broken_count(),
-        bonds_broken_by_moment: sim
-            .world
-            .get::<rockcut_systems::bond_moments::BondMoments>(sim.assembly())
-            .map(|m| m.broken_by_moment),
-        strain_rate_per_s: strain_rate,
-        platen_speed_m_per_s: 0.5 * strain_rate * spec.height,
-        dt_s: dt,
-        steps,
-        wall_seconds,
-        young_modulus_pa: young,
-        poisson_ratio: poisson,
-        peak_stress_pa: (test == LabTest::Ucs).then_some(peak.stress_pa),
-        tensile_strength_pa: (test == LabTest::Brazilian)
-            .then(|| brazilian_tensile_strength(peak.force_n, spec.size[0], spec.size[2])),
-        peak_force_n: peak.force_n,
-        platen_strain_at_peak: peak.platen_strain,
-        axial_strain_at_peak: (test == LabTest::Ucs).then_some(peak.axial_strain),
-        damage_onset_stress_pa: damage_onset,
-        fit_window,
-        fit_points: loading.len(),
-        curve,
-    };
-    if let Some(rec) = rec {
-        close_stream(&mut sim, rec, &opts.rerun);
+        if loading.len() < MIN_FIT_POINTS {
+            loading = loading_branch().filter(in_window).collect();
+        }
+        let window = [
+            FIT_FROM,
+            loading
+                .iter()
+                .map(|c| c.stress_pa / peak.stress_pa)
+                .fold(FIT_FROM, f64::max),
+        ];
+        let (young, poisson) = match test {
+            LabTest::Ucs => {
+                let stress: Vec<_> = loading
+                    .iter()
+                    .map(|c| (c.axial_strain, c.stress_pa))
+                    .collect();
+                let lateral: Vec<_> = loading
+                    .iter()
+                    .map(|c| (c.axial_strain, c.lateral_strain))
+                    .collect();
+                (slope(&stress), slope(&lateral))
+            }
+            LabTest::Brazilian => (None, None),
+        };
+        Self {
+            young,
+            poisson,
+            damage_onset,
+            window,
+            points: loading.len(),
+        }
     }
-    Ok(result)
 }
 
 impl LabResult {

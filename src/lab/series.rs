@@ -5,7 +5,7 @@
 //! deviation says how far to trust it.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Serialize;
@@ -15,9 +15,10 @@ use rockcut_systems::params::Dimension;
 
 use crate::error::AppError;
 use crate::files::write_files_into;
-use crate::lab::{run_lab, CurvePoint, LabOptions, LabResult, LabTest};
+use crate::lab::{run_lab, CurvePoint, LabOptions, LabOverrides, LabResult, LabTest};
 use crate::scene::material_file::{MaterialFile, RockMaterial};
 use crate::view::plot::{LinePlot, Series};
+use crate::view::rerun_log::RerunMode;
 
 /// Mean, sample standard deviation and the specimens' values of one property.
 #[derive(Clone, Debug, Serialize)]
@@ -350,4 +351,44 @@ impl LabSeries {
         }
         s.trim_end().to_owned()
     }
+}
+
+/// `rockcut lab ucs|brazilian`: a series of one test on a material file, with the command
+/// line's changes.
+pub struct SeriesCommand {
+    pub material: PathBuf,
+    pub test: LabTest,
+    /// The output folder; default `runs/<material>_<test>`.
+    pub out: Option<PathBuf>,
+    pub overrides: LabOverrides,
+    pub rerun: RerunMode,
+    pub progress: bool,
+}
+
+/// Runs `cmd`'s series and writes its files; the series and the folder they are in.
+pub fn run_command(
+    cmd: &SeriesCommand,
+    stop: &AtomicBool,
+) -> Result<(LabSeries, PathBuf), AppError> {
+    let test = cmd.test;
+    let mut file = MaterialFile::load(&cmd.material)?;
+    cmd.overrides.apply(&mut file.material, test)?;
+    let out = cmd.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!(
+            "{}_{}",
+            file.material.name,
+            format!("{test:?}").to_lowercase()
+        ))
+    });
+    let opts = LabOptions {
+        rerun: cmd.rerun.clone(),
+        recording: Some(out.join("recording.rrd")),
+        progress: cmd.progress,
+        ..LabOptions::default()
+    };
+    std::fs::create_dir_all(&out)
+        .map_err(|e| AppError(format!("{}: cannot create: {e}", out.display())))?;
+    let series = run_lab_series(&file, test, &opts, stop)?;
+    series.write(&out)?;
+    Ok((series, out))
 }

@@ -1,6 +1,7 @@
 //! Scene files (RON): the schema, its checks, and errors that name the file, the place and the
 //! fix. Field-by-field documentation with units is in `scenes/README.md`.
 
+pub mod check_report;
 pub mod checks;
 pub mod edit;
 pub mod element_tools;

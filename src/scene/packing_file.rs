@@ -94,54 +94,86 @@ pub fn read_particles(
         .headers()
         .map_err(|e| format!("{}: {e}", path.display()))?
         .clone();
-    let column = |names: &[&str]| headers.iter().position(|h| names.contains(&h));
-    let needed = |names: &[&str]| {
-        column(names).ok_or_else(|| {
-            format!(
-                "{}: no column {} in its header ({}); name the columns x, y, z and r (m)",
-                path.display(),
-                names[0],
-                headers.iter().collect::<Vec<_>>().join(", ")
-            )
-        })
-    };
-    let (x, y, r) = (
-        needed(&["x", "x_m"])?,
-        needed(&["y", "y_m"])?,
-        needed(&["r", "radius", "radius_m"])?,
-    );
-    let z = match dim {
-        Dimension::D3 => Some(needed(&["z", "z_m"])?),
-        Dimension::D2 => None,
-    };
-    let (lo, hi) = region.bounds();
+    let columns = Columns::of(&headers, dim).map_err(|e| format!("{}: {e}", path.display()))?;
+    let bounds = region.bounds();
     let mut particles = Vec::new();
     for (k, row) in reader.records().enumerate() {
         let line = k + 2;
-        let row = row.map_err(|e| format!("{}: line {line}: {e}", path.display()))?;
+        let at_line = |e: String| format!("{}: line {line}: {e}", path.display());
+        let row = row.map_err(|e| at_line(e.to_string()))?;
+        let particle = columns.particle(&row, dim, bounds).map_err(at_line)?;
+        if particles.len() as u64 >= limit {
+            return Err(format!(
+                "{}: more than {limit} particles; set ROCKCUT_MAX_PARTICLES to allow more",
+                path.display()
+            ));
+        }
+        particles.push(particle);
+    }
+    if particles.is_empty() {
+        return Err(format!(
+            "{}: no particle in the packing file",
+            path.display()
+        ));
+    }
+    Ok(particles)
+}
+
+/// Where a packing file's x, y, z (3D) and r are among its columns.
+struct Columns {
+    x: usize,
+    y: usize,
+    z: Option<usize>,
+    r: usize,
+}
+
+impl Columns {
+    fn of(headers: &csv::StringRecord, dim: Dimension) -> Result<Self, String> {
+        let needed = |names: &[&str]| {
+            headers
+                .iter()
+                .position(|h| names.contains(&h))
+                .ok_or_else(|| {
+                    format!(
+                        "no column {} in its header ({}); name the columns x, y, z and r (m)",
+                        names[0],
+                        headers.iter().collect::<Vec<_>>().join(", ")
+                    )
+                })
+        };
+        Ok(Self {
+            x: needed(&["x", "x_m"])?,
+            y: needed(&["y", "y_m"])?,
+            z: match dim {
+                Dimension::D3 => Some(needed(&["z", "z_m"])?),
+                Dimension::D2 => None,
+            },
+            r: needed(&["r", "radius", "radius_m"])?,
+        })
+    }
+
+    /// The particle of `row`: its centre, inside the box `(lo, hi)`, and its positive radius.
+    fn particle(
+        &self,
+        row: &csv::StringRecord,
+        dim: Dimension,
+        (lo, hi): (DVec3, DVec3),
+    ) -> Result<(DVec3, f64), String> {
         let value = |c: usize| -> Result<f64, String> {
             let text = row.get(c).unwrap_or("");
             text.parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    format!(
-                        "{}: line {line}: \"{text}\" is not a finite number",
-                        path.display()
-                    )
-                })
+                .ok_or_else(|| format!("\"{text}\" is not a finite number"))
         };
         let centre = DVec3::new(
-            value(x)?,
-            value(y)?,
-            z.map(value).transpose()?.unwrap_or(0.0),
+            value(self.x)?,
+            value(self.y)?,
+            self.z.map(value).transpose()?.unwrap_or(0.0),
         );
-        let radius = value(r)?;
+        let radius = value(self.r)?;
         if radius <= 0.0 {
-            return Err(format!(
-                "{}: line {line}: radius {radius} must be > 0",
-                path.display()
-            ));
+            return Err(format!("radius {radius} must be > 0"));
         }
         let outside = match dim {
             Dimension::D2 => {
@@ -152,24 +184,10 @@ pub fn read_particles(
         };
         if outside {
             return Err(format!(
-                "{}: line {line}: the centre {centre} lies outside the specimen's shape ({lo} to {hi}); \
-                 give the shape that holds the packing",
-                path.display()
+                "the centre {centre} lies outside the specimen's shape ({lo} to {hi}); \
+                 give the shape that holds the packing"
             ));
         }
-        if particles.len() as u64 >= limit {
-            return Err(format!(
-                "{}: more than {limit} particles; set ROCKCUT_MAX_PARTICLES to allow more",
-                path.display()
-            ));
-        }
-        particles.push((centre, radius));
+        Ok((centre, radius))
     }
-    if particles.is_empty() {
-        return Err(format!(
-            "{}: no particle in the packing file",
-            path.display()
-        ));
-    }
-    Ok(particles)
 }

@@ -191,7 +191,7 @@ pub fn wear_plugin(file: &SceneFile, sim: &Simulation) -> Result<Option<WearPlug
         .cloned()
         .fold(f64::INFINITY, f64::min);
     let resolution = wear.resolution_m.map_or(r_min, |r| r.0);
-    Ok(Some(WearPlugin {
+    let plugin = WearPlugin {
         parameters: WearParameters {
             acceleration: wear.acceleration.0,
             reshape: ReshapeRule {
@@ -204,5 +204,81 @@ pub fn wear_plugin(file: &SceneFile, sim: &Simulation) -> Result<Option<WearPlug
         },
         tools,
         resolution,
-    }))
+    };
+    check_refinement(file, sim, &plugin, r_min)?;
+    check_acceleration(file, sim, &plugin)?;
+    Ok(Some(plugin))
+}
+
+/// The most vertices a tool's refined surface may have: about 150 bytes each (surface, grid,
+/// wear state and its copy at the start), so 2·10⁶ is 300 MB per tool.
+const MAX_WEAR_VERTICES: f64 = 2.0e6;
+
+/// Refuses a resolution that would refine a tool past [`MAX_WEAR_VERTICES`], before building it.
+fn check_refinement(
+    file: &SceneFile,
+    sim: &Simulation,
+    plugin: &WearPlugin,
+    r_min: f64,
+) -> Result<(), SceneError> {
+    let estimates = plugin.refined_vertex_estimates(sim);
+    for ((tool, _, _), estimate) in sim.tools().into_iter().zip(estimates) {
+        let Some(vertices) = estimate.filter(|&n| n > MAX_WEAR_VERTICES) else {
+            continue;
+        };
+        // Vertices go as h⁻¹ along a 2D outline and as h⁻² over a 3D surface.
+        let power = file.scene.dimension.spatial_dims() as f64 - 1.0;
+        let coarsest = plugin.resolution * (vertices / MAX_WEAR_VERTICES).powf(1.0 / power);
+        return Err(wear_field_error(
+            file,
+            "resolution_m",
+            format!(
+                "wear.resolution_m = {:.3e} m refines tool \"{}\" to about {vertices:.2e} vertices, past the \
+                 {MAX_WEAR_VERTICES:.0e} a tool may have; give resolution_m of at least {coarsest:.2e} m \
+                 (left out, it is the smallest particle radius, {r_min:.2e} m)",
+                plugin.resolution, tool.name
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses an acceleration under which one step could wear a tool deeper than the resolution
+/// its surface resolves ([`WearPlugin::deepest_step_wear`]).
+fn check_acceleration(
+    file: &SceneFile,
+    sim: &Simulation,
+    plugin: &WearPlugin,
+) -> Result<(), SceneError> {
+    let depths = plugin.deepest_step_wear(sim);
+    for ((tool, _, _), depth) in sim.tools().into_iter().zip(depths) {
+        if depth <= plugin.resolution {
+            continue;
+        }
+        let s = plugin.parameters.acceleration;
+        return Err(wear_field_error(
+            file,
+            "acceleration",
+            format!(
+                "wear.acceleration = {s:.3e} lets one step of {:.3e} s wear up to {depth:.2e} m off tool \"{}\", \
+                 more than the wear resolution, {:.2e} m (Archard's depth k·p·s/H with the pressure at the \
+                 hardness); give an acceleration of at most {:.2e}",
+                sim.clock().dt,
+                tool.name,
+                plugin.resolution,
+                s * plugin.resolution / depth
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// An error at the wear section's field `key`, or at the section where the field is left out.
+fn wear_field_error(file: &SceneFile, key: &str, message: String) -> SceneError {
+    let at_field = file.error_at(key, 0, message.clone());
+    if at_field.line > 0 {
+        at_field
+    } else {
+        file.error_at("wear", 0, message)
+    }
 }

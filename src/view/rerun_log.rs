@@ -280,11 +280,34 @@ pub fn log_to_rerun(
             lo = lo.min(x);
             hi = hi.max(x);
         }
+        let colors = logger.particle_colors(p, bonds, thermal, heat.as_deref(), tool_bodies.iter());
+        let result = log_particles(&rec, *dim, p, bonds, colors);
+        logger.check(result);
+    }
+    let extent = (hi - lo).max_element().max(1e-6);
+    let centre = 0.5 * (lo + hi);
+    for (wall, load) in order.0.iter().filter_map(|&e| walls.get(e).ok()) {
+        let result = log_wall(&rec, *dim, wall, centre, 0.6 * extent);
+        logger.check(result);
+        logger.log_force_components(&wall.name, load.force);
+    }
+}
+
+impl RerunLogger {
+    /// Each particle's colour by the logger's `color_by`.
+    fn particle_colors<'a>(
+        &mut self,
+        p: &Particles,
+        bonds: &Bonds,
+        thermal: Option<&Thermal>,
+        heat: Option<&HeatParameters>,
+        tool_bodies: impl Iterator<Item = &'a ToolThermal>,
+    ) -> Vec<rerun::Color> {
         let damage = |i| colormap(bonds.damage(i));
-        let colors: Vec<rerun::Color> = match logger.color_by {
+        match self.color_by {
             ColorBy::Damage => (0..p.len()).map(damage).collect(),
             ColorBy::Temperature => {
-                let scale = logger.temperature_scale(heat.as_deref(), thermal, tool_bodies.iter());
+                let scale = self.temperature_scale(heat, thermal, tool_bodies);
                 match (thermal, scale) {
                     (Some(t), Some(scale)) => {
                         t.temperature.iter().map(|&c| scale.color(c)).collect()
@@ -296,7 +319,7 @@ pub fn log_to_rerun(
             }
             ColorBy::Fragment => {
                 let clusters = Clusters::of(p.len(), bonds);
-                let initial = logger
+                let initial = self
                     .initial_clusters
                     .get_or_insert_with(|| clusters.clone());
                 let detached = clusters.detached_since(initial);
@@ -311,78 +334,90 @@ pub fn log_to_rerun(
                     .map(|v| colormap(v.length() / vmax))
                     .collect()
             }
-        };
-        let radii = p.radius.iter().map(|&r| r as f32);
-        let broken = bonds.list.iter().filter(|b| !b.intact);
-        let result = match *dim {
-            Dimension::D2 => rec
-                .log(
-                    "particles",
-                    &rerun::Points2D::new(p.position.iter().map(|&x| f32x2(x)))
-                        .with_radii(radii)
-                        .with_colors(colors),
-                )
-                .and_then(|_| {
-                    rec.log(
-                        "broken_bonds",
-                        &rerun::LineStrips2D::new(broken.map(|b| crack(p, b.i, b.j).map(f32x2)))
-                            .with_colors([rerun::Color::from_rgb(255, 200, 0)]),
-                    )
-                }),
-            Dimension::D3 => rec
-                .log(
-                    "particles",
-                    &rerun::Points3D::new(p.position.iter().map(|&x| f32x3(x)))
-                        .with_radii(radii)
-                        .with_colors(colors),
-                )
-                .and_then(|_| {
-                    rec.log(
-                        "broken_bonds",
-                        &rerun::LineStrips3D::new(broken.map(|b| crack(p, b.i, b.j).map(f32x3)))
-                            .with_colors([rerun::Color::from_rgb(255, 200, 0)]),
-                    )
-                }),
-        };
-        logger.check(result);
+        }
     }
-    let extent = (hi - lo).max_element().max(1e-6);
-    let centre = 0.5 * (lo + hi);
-    for (wall, load) in order.0.iter().filter_map(|&e| walls.get(e).ok()) {
-        // Draw each wall as a square (a segment in 2D) centred where the particles are.
-        let n = wall.normal;
-        let on_plane = centre - n * (centre - wall.point).dot(n);
-        let u = n.any_orthonormal_vector();
-        let half = 0.6 * extent;
-        let path = format!("walls/{}", wall.name);
-        let result = match *dim {
-            Dimension::D2 => {
-                let t = DVec3::new(-n.y, n.x, 0.0);
-                rec.log(
-                    path.as_str(),
-                    &rerun::LineStrips2D::new([[
-                        f32x2(on_plane - t * half),
-                        f32x2(on_plane + t * half),
-                    ]]),
-                )
-            }
-            Dimension::D3 => {
-                let v = n.cross(u);
-                let corners = [
-                    on_plane + (u + v) * half,
-                    on_plane + (u - v) * half,
-                    on_plane - (u + v) * half,
-                    on_plane - (u - v) * half,
-                    on_plane + (u + v) * half,
-                ];
-                rec.log(
-                    path.as_str(),
-                    &rerun::LineStrips3D::new([corners.map(f32x3)]),
-                )
-            }
-        };
-        logger.check(result);
-        logger.log_force_components(&wall.name, load.force);
+}
+
+/// The particles as points of their radii and `colors`, and the broken bonds as cracks.
+fn log_particles(
+    rec: &rerun::RecordingStream,
+    dim: Dimension,
+    p: &Particles,
+    bonds: &Bonds,
+    colors: Vec<rerun::Color>,
+) -> rerun::RecordingStreamResult<()> {
+    let radii = p.radius.iter().map(|&r| r as f32);
+    let broken = bonds.list.iter().filter(|b| !b.intact);
+    let crack_color = [rerun::Color::from_rgb(255, 200, 0)];
+    match dim {
+        Dimension::D2 => {
+            let points = p.position.iter().map(|&x| f32x2(x));
+            rec.log(
+                "particles",
+                &rerun::Points2D::new(points)
+                    .with_radii(radii)
+                    .with_colors(colors),
+            )?;
+            let cracks = broken.map(|b| crack(p, b.i, b.j).map(f32x2));
+            rec.log(
+                "broken_bonds",
+                &rerun::LineStrips2D::new(cracks).with_colors(crack_color),
+            )
+        }
+        Dimension::D3 => {
+            let points = p.position.iter().map(|&x| f32x3(x));
+            rec.log(
+                "particles",
+                &rerun::Points3D::new(points)
+                    .with_radii(radii)
+                    .with_colors(colors),
+            )?;
+            let cracks = broken.map(|b| crack(p, b.i, b.j).map(f32x3));
+            rec.log(
+                "broken_bonds",
+                &rerun::LineStrips3D::new(cracks).with_colors(crack_color),
+            )
+        }
+    }
+}
+
+/// A wall as a square of side 2·`half` (a segment in 2D) centred where the particles are.
+fn log_wall(
+    rec: &rerun::RecordingStream,
+    dim: Dimension,
+    wall: &Wall,
+    centre: DVec3,
+    half: f64,
+) -> rerun::RecordingStreamResult<()> {
+    let n = wall.normal;
+    let on_plane = centre - n * (centre - wall.point).dot(n);
+    let path = format!("walls/{}", wall.name);
+    match dim {
+        Dimension::D2 => {
+            let t = DVec3::new(-n.y, n.x, 0.0);
+            rec.log(
+                path.as_str(),
+                &rerun::LineStrips2D::new([[
+                    f32x2(on_plane - t * half),
+                    f32x2(on_plane + t * half),
+                ]]),
+            )
+        }
+        Dimension::D3 => {
+            let u = n.any_orthonormal_vector();
+            let v = n.cross(u);
+            let corners = [
+                on_plane + (u + v) * half,
+                on_plane + (u - v) * half,
+                on_plane - (u + v) * half,
+                on_plane - (u - v) * half,
+                on_plane + (u + v) * half,
+            ];
+            rec.log(
+                path.as_str(),
+                &rerun::LineStrips3D::new([corners.map(f32x3)]),
+            )
+        }
     }
 }
 

@@ -350,13 +350,28 @@ fn random_dense(
         solid += dim.particle_volume(r);
         radii.push(r);
     }
-    let (lo, hi) = region.bounds();
-    const START_SCALE: f64 = 0.6;
-    // A particle that finds no place in the region (one larger than the region) starts at the
-    // region's centre, so that the placement always ends.
+    let positions = place_centres(&mut rng, dim, region, &radii);
+    let mut relaxation = Relaxation::new(dim, region, positions, radii, r_min);
+    let sweeps = relaxation.run();
+    (relaxation.positions, relaxation.radii, sweeps)
+}
+
+/// The radii start at this fraction of their size.
+const START_SCALE: f64 = 0.6;
+
+/// A centre for each of `radii`, drawn uniformly where the particle at [`START_SCALE`] of its
+/// size lies inside `region`. A particle that finds no place in the region (one larger than the
+/// region) starts at the region's centre, so that the placement always ends.
+fn place_centres(
+    rng: &mut SplitMix64,
+    dim: Dimension,
+    region: &Region,
+    radii: &[f64],
+) -> Vec<DVec3> {
     const PLACEMENT_TRIES: usize = 10_000;
+    let (lo, hi) = region.bounds();
     let centre = 0.5 * (lo + hi);
-    let mut positions: Vec<DVec3> = radii
+    radii
         .iter()
         .map(|&r| {
             (0..PLACEMENT_TRIES)
@@ -375,46 +390,106 @@ fn random_dense(
                 .find(|&x| region.contains(x, START_SCALE * r, dim))
                 .unwrap_or(centre)
         })
-        .collect();
+        .collect()
+}
 
-    // Radii grow from START_SCALE to 1 over GROWTH sweeps, then relaxation continues until the
-    // largest overlap is below TOLERANCE·r_min. Where the packing has jammed (the largest
-    // overlap fell by less than a fifth over STALL_WINDOW sweeps), the most overlapped
-    // REMOVE_FRACTION of the particles are taken out and relaxation goes on.
-    const GROWTH: usize = 200;
-    const TOLERANCE: f64 = 1e-2;
-    const STALL_WINDOW: usize = 400;
-    const REMOVE_FRACTION: f64 = 0.002;
-    const MAX_SWEEPS: usize = 100_000;
-    const MOMENTUM: f64 = 0.9;
-    const STEP: f64 = 0.3;
-    let skin = 0.5 * r_min;
-    let mut momentum = vec![DVec3::ZERO; positions.len()];
-    let particle_volumes = |radii: &[f64]| {
-        radii
-            .iter()
-            .map(|&r| dim.particle_volume(r))
-            .collect::<Vec<_>>()
-    };
-    let mut volume = particle_volumes(&radii);
-    let mut reference = Vec::new();
-    let mut pairs = Vec::new();
-    let mut incidence = Incidence::default();
-    let mut window_start_worst = f64::INFINITY;
-    let mut sweeps = 0;
-    while sweeps < MAX_SWEEPS {
-        sweeps += 1;
-        let scale = (START_SCALE + (1.0 - START_SCALE) * sweeps as f64 / GROWTH as f64).min(1.0);
-        let moved_far = reference.len() != positions.len()
-            || positions
-                .par_iter()
-                .zip(reference.par_iter())
-                .any(|(a, b)| a.distance_squared(*b) > 0.25 * skin * skin);
-        if moved_far {
-            pairs = candidate_pairs(&positions, &radii, skin, dim, |_, _| false);
-            incidence = Incidence::build(positions.len(), pairs.iter().copied());
-            reference.clone_from(&positions);
+// Radii grow from START_SCALE to 1 over GROWTH sweeps, then relaxation continues until the
+// largest overlap is below TOLERANCE·r_min. Where the packing has jammed (the largest overlap
+// fell by less than a fifth over STALL_WINDOW sweeps), the most overlapped REMOVE_FRACTION of
+// the particles are taken out and relaxation goes on.
+const GROWTH: usize = 200;
+const TOLERANCE: f64 = 1e-2;
+const STALL_WINDOW: usize = 400;
+const REMOVE_FRACTION: f64 = 0.002;
+const MAX_SWEEPS: usize = 100_000;
+const MOMENTUM: f64 = 0.9;
+const STEP: f64 = 0.3;
+
+/// The overlap relaxation of a random packing: heavy-ball descent on the overlaps, with the
+/// candidate pairs kept until a particle has moved a quarter of the skin.
+struct Relaxation<'a> {
+    dim: Dimension,
+    region: &'a Region,
+    positions: Vec<DVec3>,
+    radii: Vec<f64>,
+    momentum: Vec<DVec3>,
+    volume: Vec<f64>,
+    r_min: f64,
+    skin: f64,
+    /// The positions the candidate pairs were found at; empty when they must be found again.
+    reference: Vec<DVec3>,
+    pairs: Vec<[u32; 2]>,
+    incidence: Incidence,
+}
+
+impl<'a> Relaxation<'a> {
+    fn new(
+        dim: Dimension,
+        region: &'a Region,
+        positions: Vec<DVec3>,
+        radii: Vec<f64>,
+        r_min: f64,
+    ) -> Self {
+        Self {
+            dim,
+            region,
+            momentum: vec![DVec3::ZERO; positions.len()],
+            volume: radii.iter().map(|&r| dim.particle_volume(r)).collect(),
+            positions,
+            radii,
+            r_min,
+            skin: 0.5 * r_min,
+            reference: Vec::new(),
+            pairs: Vec::new(),
+            incidence: Incidence::default(),
         }
+    }
+
+    /// Relaxes until the largest overlap is below the tolerance; the sweeps it took.
+    fn run(&mut self) -> usize {
+        let mut window_start_worst = f64::INFINITY;
+        let mut sweeps = 0;
+        while sweeps < MAX_SWEEPS {
+            sweeps += 1;
+            let scale =
+                (START_SCALE + (1.0 - START_SCALE) * sweeps as f64 / GROWTH as f64).min(1.0);
+            let (worst, totals) = self.sweep(scale);
+            if scale < 1.0 {
+                continue;
+            }
+            if worst < TOLERANCE * self.r_min {
+                break;
+            }
+            if (sweeps - GROWTH).is_multiple_of(STALL_WINDOW) {
+                if worst > 0.8 * window_start_worst {
+                    self.remove_most_overlapped(&totals);
+                }
+                window_start_worst = worst;
+            }
+        }
+        sweeps
+    }
+
+    /// One descent step of every particle with the radii at `scale` of their size; the largest
+    /// overlap before it, and each particle's total overlap.
+    fn sweep(&mut self, scale: f64) -> (f64, Vec<f64>) {
+        let moved_far = self.reference.len() != self.positions.len()
+            || self
+                .positions
+                .par_iter()
+                .zip(self.reference.par_iter())
+                .any(|(a, b)| a.distance_squared(*b) > 0.25 * self.skin * self.skin);
+        if moved_far {
+            self.pairs =
+                candidate_pairs(&self.positions, &self.radii, self.skin, self.dim, |_, _| {
+                    false
+                });
+            self.incidence = Incidence::build(self.positions.len(), self.pairs.iter().copied());
+            self.reference.clone_from(&self.positions);
+        }
+        let (positions, radii, volume) = (&self.positions, &self.radii, &self.volume);
+        let (pairs, incidence, momentum) = (&self.pairs, &self.incidence, &self.momentum);
+        let (region, dim) = (self.region, self.dim);
         // Per particle: new centre, its displacement, largest and total overlap.
         let results: Vec<(DVec3, DVec3, f64, f64)> = (0..positions.len())
             .into_par_iter()
@@ -448,36 +523,36 @@ fn random_dense(
             })
             .collect();
         let mut worst = 0.0f64;
-        for ((x, m), &(y, v, w, _)) in positions.iter_mut().zip(momentum.iter_mut()).zip(&results) {
+        let moves = self.positions.iter_mut().zip(self.momentum.iter_mut());
+        for ((x, m), &(y, v, w, _)) in moves.zip(&results) {
             *x = y;
             *m = v;
             worst = worst.max(w);
         }
-        if scale < 1.0 {
-            continue;
-        }
-        if worst < TOLERANCE * r_min {
-            break;
-        }
-        if (sweeps - GROWTH).is_multiple_of(STALL_WINDOW) {
-            if worst > 0.8 * window_start_worst {
-                let remove = ((REMOVE_FRACTION * positions.len() as f64).ceil() as usize).max(1);
-                let mut order: Vec<usize> = (0..positions.len()).collect();
-                order.sort_by(|&a, &b| results[b].3.total_cmp(&results[a].3));
-                let mut drop = vec![false; positions.len()];
-                for &i in &order[..remove.min(order.len())] {
-                    drop[i] = true;
-                }
-                retain_unmarked(&mut positions, &drop);
-                retain_unmarked(&mut radii, &drop);
-                retain_unmarked(&mut momentum, &drop);
-                volume = particle_volumes(&radii);
-                reference.clear();
-            }
-            window_start_worst = worst;
-        }
+        (worst, results.into_iter().map(|r| r.3).collect())
     }
-    (positions, radii, sweeps)
+
+    /// Takes out the [`REMOVE_FRACTION`] of the particles with the largest total overlaps
+    /// (at least one): the packing has jammed.
+    fn remove_most_overlapped(&mut self, totals: &[f64]) {
+        let n = self.positions.len();
+        let remove = ((REMOVE_FRACTION * n as f64).ceil() as usize).max(1);
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| totals[b].total_cmp(&totals[a]));
+        let mut drop = vec![false; n];
+        for &i in &order[..remove.min(order.len())] {
+            drop[i] = true;
+        }
+        retain_unmarked(&mut self.positions, &drop);
+        retain_unmarked(&mut self.radii, &drop);
+        retain_unmarked(&mut self.momentum, &drop);
+        self.volume = self
+            .radii
+            .iter()
+            .map(|&r| self.dim.particle_volume(r))
+            .collect();
+        self.reference.clear();
+    }
 }
 
 fn retain_unmarked<T>(v: &mut Vec<T>, drop: &[bool]) {

@@ -286,8 +286,11 @@ impl ToolSurface {
         self.refined_within(max_edge, &|_| true)
     }
 
-    /// [`ToolSurface::refined`] only where it matters: an edge is split when one of its ends
-    /// or its midpoint lies in `zone` (body frame), the rest keeps its facets.
+    /// [`ToolSurface::refined`] only where it matters: a 2D segment is cut when one of its
+    /// ends or its midpoint lies in `zone` (body frame); a 3D edge is bisected when it belongs
+    /// to a triangle one of whose corners or edge midpoints lies in the zone. The rest keeps
+    /// its facets. (Bisecting only the edges that touch the zone would leave a triangle's long
+    /// edge outside it whole and bisect its other two forever, into ever thinner slivers.)
     pub fn refined_within(&self, max_edge: f64, zone: &dyn Fn(DVec3) -> bool) -> Self {
         let touches = |a: DVec3, b: DVec3| zone(a) || zone(b) || zone(0.5 * (a + b));
         match self.dimension {
@@ -314,19 +317,46 @@ impl ToolSurface {
                 }
             }
             Dimension::D3 => {
+                let in_zone =
+                    |[a, b, c]: [DVec3; 3]| touches(a, b) || touches(b, c) || touches(c, a);
                 let mut s = self.clone();
-                while s.bisect_long_edges(max_edge, &touches) {}
+                while s.bisect_long_edges(max_edge, &in_zone) {}
                 s
             }
         }
     }
 
-    /// One pass of longest-first bisection over the edges longer than `max_edge` that `split_here`
-    /// accepts, each triangle split at most once per pass; whether any edge was split.
+    /// About how many vertices [`ToolSurface::refined_within`] gives, found without refining:
+    /// exact in 2D, where a segment the zone touches becomes ⌈L/h⌉ parts; in 3D a facet of area
+    /// A becomes about 5·A·f/h² triangles, f the share of a lattice of points over it that lies
+    /// in the zone (longest-edge bisection leaves triangles of edges h/2–h, about 0.2·h² each),
+    /// and a closed surface has half as many vertices as triangles. A caller can refuse a
+    /// resolution before it is allocated.
+    pub fn refined_vertex_estimate(&self, max_edge: f64, zone: &dyn Fn(DVec3) -> bool) -> f64 {
+        (0..self.facets.len())
+            .map(|k| {
+                let [a, b, c] = self.corners(k);
+                match self.dimension {
+                    Dimension::D2 if [a, b, 0.5 * (a + b)].into_iter().any(zone) => {
+                        (a.distance(b) / max_edge).ceil().max(1.0)
+                    }
+                    Dimension::D2 => 1.0,
+                    Dimension::D3 => {
+                        let share = share_in_zone([a, b, c], zone);
+                        (2.5 * self.facet_size(k) * share / (max_edge * max_edge)).max(0.5)
+                    }
+                }
+            })
+            .sum()
+    }
+
+    /// One pass of longest-first bisection over the edges longer than `max_edge` of the
+    /// triangles that `refine_here` accepts, each triangle split at most once per pass; whether
+    /// any edge was split.
     fn bisect_long_edges(
         &mut self,
         max_edge: f64,
-        split_here: &dyn Fn(DVec3, DVec3) -> bool,
+        refine_here: &dyn Fn([DVec3; 3]) -> bool,
     ) -> bool {
         let mut edges = std::collections::HashMap::<(u32, u32), Vec<usize>>::new();
         for (k, f) in self.facets.iter().enumerate() {
@@ -340,8 +370,8 @@ impl ToolSurface {
         let mut long: Vec<((u32, u32), f64)> = edges
             .keys()
             .map(|e| (*e, length(e)))
-            .filter(|&((a, b), l)| {
-                l > max_edge && split_here(self.vertices[a as usize], self.vertices[b as usize])
+            .filter(|&(e, l)| {
+                l > max_edge && edges[&e].iter().any(|&k| refine_here(self.corners(k)))
             })
             .collect();
         // Longest first; ties by vertex index so that the result does not depend on hashing.
@@ -984,4 +1014,19 @@ fn closest_on_facet(surface: &ToolSurface, k: usize, p: DVec3) -> SurfacePoint {
         feature,
         distance: p.distance(point),
     }
+}
+
+/// The share of the points of a barycentric lattice over the triangle `corners` (its corners,
+/// edges and inside, 8 divisions a side) that lie in `zone`.
+fn share_in_zone([a, b, c]: [DVec3; 3], zone: &dyn Fn(DVec3) -> bool) -> f64 {
+    const DIVISIONS: usize = 8;
+    let (mut inside, mut all) = (0, 0);
+    for i in 0..=DIVISIONS {
+        for j in 0..=DIVISIONS - i {
+            let (u, v) = (i as f64 / DIVISIONS as f64, j as f64 / DIVISIONS as f64);
+            all += 1;
+            inside += usize::from(zone(a + (b - a) * u + (c - a) * v));
+        }
+    }
+    inside as f64 / all as f64
 }

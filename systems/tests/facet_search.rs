@@ -2,32 +2,15 @@
 //! holding every facet is a brute-force search), and the same with any starting facet as with
 //! none, for points around a refined cube with many shared edges and corners.
 
+mod common;
+
 use glam::DVec3;
 use rockcut_systems::tool_geometry::{FacetGrid, ToolSurface};
 use rockcut_systems::tools::ToolFacets;
 
 /// A 10 mm cube, outward, refined to 1 mm edges.
 fn refined_cube() -> ToolSurface {
-    let vertices = (0..8)
-        .map(|i| 0.01 * DVec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
-        .collect();
-    let triangles = vec![
-        [0, 4, 6],
-        [0, 6, 2],
-        [1, 3, 7],
-        [1, 7, 5],
-        [0, 1, 5],
-        [0, 5, 4],
-        [2, 6, 7],
-        [2, 7, 3],
-        [0, 2, 3],
-        [0, 3, 1],
-        [4, 5, 7],
-        [4, 7, 6],
-    ];
-    ToolSurface::mesh(vertices, triangles)
-        .expect("a closed outward cube")
-        .refined(1e-3)
+    common::cube().refined(1e-3)
 }
 
 /// Points in a box 3 mm larger than the cube on every side, from a fixed LCG; every tenth on a

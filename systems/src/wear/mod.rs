@@ -314,6 +314,73 @@ pub struct WearPlugin {
     pub resolution: f64,
 }
 
+impl WearPlugin {
+    /// For each tool of `sim` in [`ToolOrder`], about how many vertices its refined surface
+    /// would have ([`ToolSurface::refined_vertex_estimate`] over its [`WearZone`]); `None` for
+    /// a tool made of elements, which is not refined. Building allocates them, so a scene can
+    /// be refused first.
+    pub fn refined_vertex_estimates(&self, sim: &Simulation) -> Vec<Option<f64>> {
+        let p = sim.particles();
+        sim.world
+            .resource::<ToolOrder>()
+            .0
+            .iter()
+            .map(|&e| {
+                let entity = sim.world.entity(e);
+                if entity.contains::<ToolElements>() {
+                    return None;
+                }
+                let facets = entity.get::<ToolFacets>().expect("a tool has facets");
+                let tool = entity.get::<Tool>().expect("a tool");
+                let zone = WearZone::of(tool, &facets.surface, &p.position, &p.radius);
+                Some(
+                    facets
+                        .surface
+                        .refined_vertex_estimate(self.resolution, &|x| zone.contains(x)),
+                )
+            })
+            .collect()
+    }
+
+    /// For each tool of `sim` in [`ToolOrder`], the deepest wear one step can do (m), against
+    /// which the resolution must hold: eq (5) gives the depth k·p·s/H for a slip s under the
+    /// contact pressure p, and p cannot pass the hardness H (the tool would flow), so a step
+    /// wears at most S·k·v·Δt, with k the largest wear constant of the tool's materials and v
+    /// its fastest surface point's speed (a freely spinning tool's rim as fast as its travel).
+    pub fn deepest_step_wear(&self, sim: &Simulation) -> Vec<f64> {
+        let dt = sim.clock().dt;
+        sim.world
+            .resource::<ToolOrder>()
+            .0
+            .iter()
+            .zip(&self.tools)
+            .map(|(&e, materials)| {
+                let entity = sim.world.entity(e);
+                let tool = entity.get::<Tool>().expect("a tool");
+                let reach = entity
+                    .get::<ToolFacets>()
+                    .expect("a tool has facets")
+                    .reach_bound();
+                let m = &tool.motion;
+                let lever = m.center.distance(tool.origin) + reach;
+                let rolling = if m.free_spin_inertia.is_some() {
+                    m.velocity.length()
+                } else {
+                    0.0
+                };
+                let speed = m.velocity.length() + m.omega.abs() * lever + rolling;
+                let k = materials
+                    .tip
+                    .as_ref()
+                    .map_or(materials.body.coefficient, |(tip, _)| {
+                        tip.coefficient.max(materials.body.coefficient)
+                    });
+                self.parameters.acceleration * k * speed * dt
+            })
+            .collect()
+    }
+}
+
 impl Physics for WearPlugin {
     fn build(self, sim: &mut Simulation) {
         let order = sim.world.resource::<ToolOrder>().0.clone();

@@ -7,6 +7,7 @@ use glam::DVec3;
 use rockcut_systems::bonds::{Bond, BondLaw, Bonds};
 use rockcut_systems::params::{Damping, Dimension, Material, Materials};
 use rockcut_systems::particles::Particles;
+use rockcut_systems::tool_geometry::ToolSurface;
 use rockcut_systems::walls::Wall;
 use rockcut_systems::{AssemblySetup, Simulation};
 
@@ -148,4 +149,26 @@ pub fn assert_vec_close(actual: DVec3, expected: DVec3, rel: f64, what: &str) {
         err <= rel * expected.length().max(1e-300),
         "{what}: got {actual}, expected {expected}"
     );
+}
+
+/// A 10 mm cube with a corner at the origin, outward, in 12 triangles.
+pub fn cube() -> ToolSurface {
+    let vertices = (0..8)
+        .map(|i| 0.01 * DVec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
+        .collect();
+    let triangles = vec![
+        [0, 4, 6],
+        [0, 6, 2],
+        [1, 3, 7],
+        [1, 7, 5],
+        [0, 1, 5],
+        [0, 5, 4],
+        [2, 6, 7],
+        [2, 7, 3],
+        [0, 2, 3],
+        [0, 3, 1],
+        [4, 5, 7],
+        [4, 7, 6],
+    ];
+    ToolSurface::mesh(vertices, triangles).expect("a closed outward cube")
 }
