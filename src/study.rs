@@ -11,10 +11,10 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 
 use crate::error::AppError;
 use crate::files::write_files_into;
+use crate::run::summary_figures::{SteadyFigures, SummaryFigures};
 use crate::scene::edit::Setting;
 use crate::scene::SceneFile;
 use crate::view::plot::{LinePlot, Series};
@@ -175,7 +175,7 @@ impl Case {
         expected
             .zip(ran)
             .is_some_and(|(expected, ran)| same_values(&expected, &ran))
-            && read_summary(&case_dir).is_some_and(|s| s["completed"] == Value::Bool(true))
+            && SummaryFigures::read(&case_dir).is_ok_and(|s| s.is_some_and(|s| s.completed))
     }
 
     /// The `rockcut run` arguments of this case.
@@ -241,11 +241,6 @@ fn without_comments_and_spaces(text: &str) -> String {
 
 fn write_in(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), AppError> {
     write_files_into(dir, &[(name, bytes.to_vec())])
-}
-
-fn read_summary(case_dir: &Path) -> Option<Value> {
-    let text = std::fs::read_to_string(case_dir.join("summary.json")).ok()?;
-    serde_json::from_str(&text).ok()
 }
 
 /// Runs the study's unfinished cases, at most `jobs` at once with `threads` threads each, then
@@ -461,43 +456,38 @@ pub const METRICS: [(&str, &str); 10] = [
     ("worn_volume_mm3", "worn volume (mm3)"),
 ];
 
-fn metrics_of(summary: &Value) -> Vec<Option<f64>> {
-    let tools = summary["tools"].as_array().cloned().unwrap_or_default();
-    // The values at `pointer` in each tool's `component` entry.
-    let of = |component: &str, pointer: &str| -> Vec<f64> {
-        tools
-            .iter()
-            .filter_map(|t| {
-                t["components"]
-                    .as_array()?
-                    .iter()
-                    .find(|c| c["component"] == component)?
-                    .pointer(pointer)?
-                    .as_f64()
-            })
-            .collect()
+fn metrics_of(summary: &SummaryFigures) -> Vec<Option<f64>> {
+    let cutting = || summary.components("cutting");
+    let steady = |of: fn(&SteadyFigures) -> Option<f64>| {
+        cutting()
+            .filter_map(|c| c.steady.as_ref().and_then(of))
+            .collect::<Vec<f64>>()
     };
-    let cutting = |pointer: &str| of("cutting", pointer);
     let sum = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum());
     let max = |v: Vec<f64>| v.into_iter().reduce(f64::max);
     vec![
-        sum(cutting("/run_mean_n")),
-        sum(cutting("/steady/mean_n")),
+        sum(cutting().filter_map(|c| c.run_mean_n).collect()),
+        sum(steady(|s| s.mean_n)),
         // The tools' errors are independent: they add in quadrature.
-        sum(cutting("/steady/mean_standard_error_n")
+        sum(steady(|s| s.mean_standard_error_n)
             .iter()
             .map(|e| e * e)
             .collect())
         .map(f64::sqrt),
-        sum(of("normal", "/steady/mean_n")),
-        max(cutting("/steady/p95_n")),
-        max(cutting("/steady/lowpass_peak_n")),
-        max(cutting("/run_peak_n")),
-        summary["specific_energy_j_per_m3"]
-            .as_f64()
-            .map(|e| e / 1e6),
-        summary["heat"]["tool_peak_c"].as_f64(),
-        summary["wear"]["worn_volume_m3"].as_f64().map(|v| v * 1e9),
+        sum(summary
+            .components("normal")
+            .filter_map(|c| c.steady.as_ref().and_then(|s| s.mean_n))
+            .collect()),
+        max(steady(|s| s.p95_n)),
+        max(steady(|s| s.lowpass_peak_n)),
+        max(cutting().filter_map(|c| c.run_peak_n).collect()),
+        summary.specific_energy_j_per_m3.map(|e| e / 1e6),
+        summary.heat.as_ref().and_then(|h| h.tool_peak_c),
+        summary
+            .wear
+            .as_ref()
+            .and_then(|w| w.worn_volume_m3)
+            .map(|v| v * 1e9),
     ]
 }
 
@@ -508,9 +498,12 @@ pub fn collect(dir: &Path) -> Result<Table, AppError> {
         .cases
         .iter()
         .map(|case| {
-            let summary = read_summary(&dir.join(&case.name));
+            let summary = SummaryFigures::read(&dir.join(&case.name)).unwrap_or_else(|e| {
+                eprintln!("warning: {e}");
+                None
+            });
             let status = match &summary {
-                Some(s) if s["completed"] == Value::Bool(true) => "finished",
+                Some(s) if s.completed => "finished",
                 Some(_) => "interrupted",
                 None => "missing",
             };

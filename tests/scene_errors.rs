@@ -442,7 +442,7 @@ fn check_refuses_what_run_refuses_in_the_physics_sections() {
             HEAT,
             "node_spacing: 0.5e-3",
             "node_spacing: 1e-7",
-            "node_spacing",
+            "a lattice spacing of 1e-7 m",
         ),
         // A 2D outline of about 5 cm cut into 1 nm segments, past the vertex limit.
         (
@@ -450,13 +450,6 @@ fn check_refuses_what_run_refuses_in_the_physics_sections() {
             "acceleration: 1.0e4",
             "acceleration: 1.0e4, resolution_m: 1e-9",
             "give resolution_m of at least",
-        ),
-        // Steps that could each wear metres off the copper pick.
-        (
-            wear,
-            "acceleration: 1.0e4",
-            "acceleration: 1.0e12",
-            "give an acceleration of at most",
         ),
     ]
     .into_iter()

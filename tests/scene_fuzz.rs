@@ -282,23 +282,35 @@ fn case_count(default: usize) -> usize {
         .unwrap_or(default)
 }
 
+/// Worker threads of a test's own: a case waiting on its own parallel loops (packing) could
+/// otherwise be kept waiting by the other test's cases, and its time would be theirs.
+fn own_pool() -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new().build().unwrap()
+}
+
 /// The cases are drawn in order from the seeded generator and checked in parallel.
 #[test]
 fn no_mutated_scene_panics_or_hangs() {
     let scenes = scenes();
-    let failures: Vec<String> = draw(scenes.len(), case_count(160))
-        .par_iter()
-        .filter_map(|(k, m)| check_case(&scenes[*k].0, &scenes[*k].1, m))
-        .collect();
+    let cases = draw(scenes.len(), case_count(160));
+    let failures: Vec<String> = own_pool().install(|| {
+        cases
+            .par_iter()
+            .filter_map(|(k, m)| check_case(&scenes[*k].0, &scenes[*k].1, m))
+            .collect()
+    });
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
 #[test]
 fn no_mutated_tool_material_panics_or_hangs() {
     let materials = tool_materials();
-    let failures: Vec<String> = draw(materials.len(), case_count(160) / 3)
-        .par_iter()
-        .filter_map(|(k, m)| check_tool_material_case(&materials[*k].0, &materials[*k].1, m))
-        .collect();
+    let cases = draw(materials.len(), case_count(160) / 3);
+    let failures: Vec<String> = own_pool().install(|| {
+        cases
+            .par_iter()
+            .filter_map(|(k, m)| check_tool_material_case(&materials[*k].0, &materials[*k].1, m))
+            .collect()
+    });
     assert!(failures.is_empty(), "{failures:#?}");
 }

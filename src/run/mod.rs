@@ -9,6 +9,7 @@ pub mod heat_output;
 pub mod horizon_output;
 pub mod output;
 pub mod steady_cut;
+pub mod summary_figures;
 pub mod vtk_output;
 pub mod wear_output;
 pub mod wear_summary;

@@ -206,7 +206,6 @@ pub fn wear_plugin(file: &SceneFile, sim: &Simulation) -> Result<Option<WearPlug
         resolution,
     };
     check_refinement(file, sim, &plugin, r_min)?;
-    check_acceleration(file, sim, &plugin)?;
     Ok(Some(plugin))
 }
 
@@ -237,36 +236,6 @@ fn check_refinement(
                  {MAX_WEAR_VERTICES:.0e} a tool may have; give resolution_m of at least {coarsest:.2e} m \
                  (left out, it is the smallest particle radius, {r_min:.2e} m)",
                 plugin.resolution, tool.name
-            ),
-        ));
-    }
-    Ok(())
-}
-
-/// Refuses an acceleration under which one step could wear a tool deeper than the resolution
-/// its surface resolves ([`WearPlugin::deepest_step_wear`]).
-fn check_acceleration(
-    file: &SceneFile,
-    sim: &Simulation,
-    plugin: &WearPlugin,
-) -> Result<(), SceneError> {
-    let depths = plugin.deepest_step_wear(sim);
-    for ((tool, _, _), depth) in sim.tools().into_iter().zip(depths) {
-        if depth <= plugin.resolution {
-            continue;
-        }
-        let s = plugin.parameters.acceleration;
-        return Err(wear_field_error(
-            file,
-            "acceleration",
-            format!(
-                "wear.acceleration = {s:.3e} lets one step of {:.3e} s wear up to {depth:.2e} m off tool \"{}\", \
-                 more than the wear resolution, {:.2e} m (Archard's depth k·p·s/H with the pressure at the \
-                 hardness); give an acceleration of at most {:.2e}",
-                sim.clock().dt,
-                tool.name,
-                plugin.resolution,
-                s * plugin.resolution / depth
             ),
         ));
     }

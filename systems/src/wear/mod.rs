@@ -341,44 +341,6 @@ impl WearPlugin {
             })
             .collect()
     }
-
-    /// For each tool of `sim` in [`ToolOrder`], the deepest wear one step can do (m), against
-    /// which the resolution must hold: eq (5) gives the depth k·p·s/H for a slip s under the
-    /// contact pressure p, and p cannot pass the hardness H (the tool would flow), so a step
-    /// wears at most S·k·v·Δt, with k the largest wear constant of the tool's materials and v
-    /// its fastest surface point's speed (a freely spinning tool's rim as fast as its travel).
-    pub fn deepest_step_wear(&self, sim: &Simulation) -> Vec<f64> {
-        let dt = sim.clock().dt;
-        sim.world
-            .resource::<ToolOrder>()
-            .0
-            .iter()
-            .zip(&self.tools)
-            .map(|(&e, materials)| {
-                let entity = sim.world.entity(e);
-                let tool = entity.get::<Tool>().expect("a tool");
-                let reach = entity
-                    .get::<ToolFacets>()
-                    .expect("a tool has facets")
-                    .reach_bound();
-                let m = &tool.motion;
-                let lever = m.center.distance(tool.origin) + reach;
-                let rolling = if m.free_spin_inertia.is_some() {
-                    m.velocity.length()
-                } else {
-                    0.0
-                };
-                let speed = m.velocity.length() + m.omega.abs() * lever + rolling;
-                let k = materials
-                    .tip
-                    .as_ref()
-                    .map_or(materials.body.coefficient, |(tip, _)| {
-                        tip.coefficient.max(materials.body.coefficient)
-                    });
-                self.parameters.acceleration * k * speed * dt
-            })
-            .collect()
-    }
 }
 
 impl Physics for WearPlugin {
