@@ -458,8 +458,10 @@ pub const METRICS: [(&str, &str); 10] = [
 
 fn metrics_of(summary: &SummaryFigures) -> Vec<Option<f64>> {
     let cutting = || summary.components("cutting");
-    let steady = |of: fn(&SteadyFigures) -> Option<f64>| {
-        cutting()
+    // A steady figure of each tool's `component`.
+    let steady = |component, of: fn(&SteadyFigures) -> Option<f64>| {
+        summary
+            .components(component)
             .filter_map(|c| c.steady.as_ref().and_then(of))
             .collect::<Vec<f64>>()
     };
@@ -467,19 +469,16 @@ fn metrics_of(summary: &SummaryFigures) -> Vec<Option<f64>> {
     let max = |v: Vec<f64>| v.into_iter().reduce(f64::max);
     vec![
         sum(cutting().filter_map(|c| c.run_mean_n).collect()),
-        sum(steady(|s| s.mean_n)),
+        sum(steady("cutting", |s| s.mean_n)),
         // The tools' errors are independent: they add in quadrature.
-        sum(steady(|s| s.mean_standard_error_n)
+        sum(steady("cutting", |s| s.mean_standard_error_n)
             .iter()
             .map(|e| e * e)
             .collect())
         .map(f64::sqrt),
-        sum(summary
-            .components("normal")
-            .filter_map(|c| c.steady.as_ref().and_then(|s| s.mean_n))
-            .collect()),
-        max(steady(|s| s.p95_n)),
-        max(steady(|s| s.lowpass_peak_n)),
+        sum(steady("normal", |s| s.mean_n)),
+        max(steady("cutting", |s| s.p95_n)),
+        max(steady("cutting", |s| s.lowpass_peak_n)),
         max(cutting().filter_map(|c| c.run_peak_n).collect()),
         summary.specific_energy_j_per_m3.map(|e| e / 1e6),
         summary.heat.as_ref().and_then(|h| h.tool_peak_c),

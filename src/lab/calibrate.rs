@@ -855,6 +855,8 @@ struct Search<'a> {
     nu_range: (f64, f64),
     /// kt/kn is free, so ν is matched.
     nu_matched: bool,
+    /// The table's Rt/Rn range can give the target σc/σt.
+    ratio_reachable: bool,
     /// Rt/Rn is free and the table can give σc/σt: both strengths are matched.
     both: bool,
     priority: StrengthPriority,
@@ -865,12 +867,13 @@ impl<'a> Search<'a> {
         let t = request.target;
         let (q_lo, q_hi) = table.ratio_range();
         let ratio = t.compressive_strength_pa / t.tensile_strength_pa;
-        let reachable = (q_lo * 0.97..=q_hi * 1.03).contains(&ratio);
+        let ratio_reachable = (q_lo * 0.97..=q_hi * 1.03).contains(&ratio);
         // Both strengths are matched when Rt/Rn is free and the table can give their ratio:
         // their geometric mean sets Rn, their ratio Rt/Rn.
-        let both = reachable && request.rt_over_rn.is_none();
+        let both = ratio_reachable && request.rt_over_rn.is_none();
         Self {
             table,
+            ratio_reachable,
             target: t,
             tolerance: request.tolerance,
             nu_range: table.poisson_range(),
@@ -910,8 +913,7 @@ impl<'a> Search<'a> {
         }
         let ratio = t.compressive_strength_pa / t.tensile_strength_pa;
         let (q_lo, q_hi) = table.ratio_range();
-        let reachable = (q_lo * 0.97..=q_hi * 1.03).contains(&ratio);
-        if !reachable && request.rt_over_rn.is_none() {
+        if !self.ratio_reachable && request.rt_over_rn.is_none() {
             notes.push(format!(
                 "sigma_c/sigma_t = {ratio:.2} lies outside {q_lo:.2}..{q_hi:.2}, what Rt/Rn = {}..{} give for this packing: both strengths cannot be met with this bond model; {}",
                 table.strength[0].rt_over_rn,

@@ -762,6 +762,16 @@ impl SceneFile {
         error_at(&self.path, &self.text, key, occurrence, message)
     }
 
+    /// An error at the first field `key`, or at `fallback` (its section) where the scene leaves
+    /// the field out.
+    pub fn error_at_or(&self, key: &str, fallback: &str, message: String) -> SceneError {
+        let key = match locate_field(&self.text, key, 0) {
+            Some(_) => key,
+            None => fallback,
+        };
+        self.error_at(key, 0, message)
+    }
+
     /// Reads the particles of every specimen packed from a file (relative to the scene's folder).
     fn read_packing_files(&mut self) -> Result<(), SceneError> {
         let dir = self.path.parent().unwrap_or(Path::new(".")).to_owned();

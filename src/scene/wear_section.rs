@@ -228,9 +228,9 @@ fn check_refinement(
         // Vertices go as h⁻¹ along a 2D outline and as h⁻² over a 3D surface.
         let power = file.scene.dimension.spatial_dims() as f64 - 1.0;
         let coarsest = plugin.resolution * (vertices / MAX_WEAR_VERTICES).powf(1.0 / power);
-        return Err(wear_field_error(
-            file,
+        return Err(file.error_at_or(
             "resolution_m",
+            "wear",
             format!(
                 "wear.resolution_m = {:.3e} m refines tool \"{}\" to about {vertices:.2e} vertices, past the \
                  {MAX_WEAR_VERTICES:.0e} a tool may have; give resolution_m of at least {coarsest:.2e} m \
@@ -240,14 +240,4 @@ fn check_refinement(
         ));
     }
     Ok(())
-}
-
-/// An error at the wear section's field `key`, or at the section where the field is left out.
-fn wear_field_error(file: &SceneFile, key: &str, message: String) -> SceneError {
-    let at_field = file.error_at(key, 0, message.clone());
-    if at_field.line > 0 {
-        at_field
-    } else {
-        file.error_at("wear", 0, message)
-    }
 }

@@ -405,6 +405,11 @@ const MAX_SWEEPS: usize = 100_000;
 const MOMENTUM: f64 = 0.9;
 const STEP: f64 = 0.3;
 
+/// Each particle's volume (2D: area per m).
+fn volumes(dim: Dimension, radii: &[f64]) -> Vec<f64> {
+    radii.iter().map(|&r| dim.particle_volume(r)).collect()
+}
+
 /// The overlap relaxation of a random packing: heavy-ball descent on the overlaps, with the
 /// candidate pairs kept until a particle has moved a quarter of the skin.
 struct Relaxation<'a> {
@@ -434,7 +439,7 @@ impl<'a> Relaxation<'a> {
             dim,
             region,
             momentum: vec![DVec3::ZERO; positions.len()],
-            volume: radii.iter().map(|&r| dim.particle_volume(r)).collect(),
+            volume: volumes(dim, &radii),
             positions,
             radii,
             r_min,
@@ -546,11 +551,7 @@ impl<'a> Relaxation<'a> {
         retain_unmarked(&mut self.positions, &drop);
         retain_unmarked(&mut self.radii, &drop);
         retain_unmarked(&mut self.momentum, &drop);
-        self.volume = self
-            .radii
-            .iter()
-            .map(|&r| self.dim.particle_volume(r))
-            .collect();
+        self.volume = volumes(self.dim, &self.radii);
         self.reference.clear();
     }
 }

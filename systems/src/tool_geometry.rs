@@ -292,13 +292,12 @@ impl ToolSurface {
     /// its facets. (Bisecting only the edges that touch the zone would leave a triangle's long
     /// edge outside it whole and bisect its other two forever, into ever thinner slivers.)
     pub fn refined_within(&self, max_edge: f64, zone: &dyn Fn(DVec3) -> bool) -> Self {
-        let touches = |a: DVec3, b: DVec3| zone(a) || zone(b) || zone(0.5 * (a + b));
         match self.dimension {
             Dimension::D2 => {
                 let mut points = Vec::new();
                 for k in 0..self.facets.len() {
                     let [a, b, _] = self.corners(k);
-                    let parts = if touches(a, b) {
+                    let parts = if edge_touches(zone, a, b) {
                         (a.distance(b) / max_edge).ceil().max(1.0) as usize
                     } else {
                         1
@@ -317,8 +316,9 @@ impl ToolSurface {
                 }
             }
             Dimension::D3 => {
-                let in_zone =
-                    |[a, b, c]: [DVec3; 3]| touches(a, b) || touches(b, c) || touches(c, a);
+                let in_zone = |[a, b, c]: [DVec3; 3]| {
+                    edge_touches(zone, a, b) || edge_touches(zone, b, c) || edge_touches(zone, c, a)
+                };
                 let mut s = self.clone();
                 while s.bisect_long_edges(max_edge, &in_zone) {}
                 s
@@ -337,7 +337,7 @@ impl ToolSurface {
             .map(|k| {
                 let [a, b, c] = self.corners(k);
                 match self.dimension {
-                    Dimension::D2 if [a, b, 0.5 * (a + b)].into_iter().any(zone) => {
+                    Dimension::D2 if edge_touches(zone, a, b) => {
                         (a.distance(b) / max_edge).ceil().max(1.0)
                     }
                     Dimension::D2 => 1.0,
@@ -367,12 +367,14 @@ impl ToolSurface {
         }
         let length =
             |&(a, b): &(u32, u32)| self.vertices[a as usize].distance(self.vertices[b as usize]);
+        let refined: Vec<bool> = (0..self.facets.len())
+            .map(|k| refine_here(self.corners(k)))
+            .collect();
         let mut long: Vec<((u32, u32), f64)> = edges
-            .keys()
-            .map(|e| (*e, length(e)))
-            .filter(|&(e, l)| {
-                l > max_edge && edges[&e].iter().any(|&k| refine_here(self.corners(k)))
-            })
+            .iter()
+            .map(|(e, sharing)| (*e, length(e), sharing))
+            .filter(|&(_, l, sharing)| l > max_edge && sharing.iter().any(|&k| refined[k]))
+            .map(|(e, l, _)| (e, l))
             .collect();
         // Longest first; ties by vertex index so that the result does not depend on hashing.
         long.sort_by(|x, y| y.1.total_cmp(&x.1).then(x.0.cmp(&y.0)));
@@ -1014,6 +1016,11 @@ fn closest_on_facet(surface: &ToolSurface, k: usize, p: DVec3) -> SurfacePoint {
         feature,
         distance: p.distance(point),
     }
+}
+
+/// Whether the segment from `a` to `b` touches `zone`: an end or its midpoint lies in it.
+fn edge_touches(zone: &dyn Fn(DVec3) -> bool, a: DVec3, b: DVec3) -> bool {
+    zone(a) || zone(b) || zone(0.5 * (a + b))
 }
 
 /// The share of the points of a barycentric lattice over the triangle `corners` (its corners,
