@@ -6,7 +6,7 @@
 //! - The particles whose surface lies within one largest radius of the bottom or top face are
 //!   held at the cold and the hot temperature; the others start on the linear profile between
 //!   them. The particles stand still at their packed positions (no mechanics), nothing
-//!   convects, and only the thermal problem advances ([`heat_only_schedule`]).
+//!   convects, and only the thermal problem advances (the mechanical stages skipped: [`FrozenMechanics`]).
 //! - It runs in windows of the specimen's slowest relaxation time L²ρc/(π²k) until the heat
 //!   the hot layer gives and the cold layer takes agree within 0.1 % and the measured
 //!   conductivity has changed by less than 0.1 % since the previous window. (Agreement of the
@@ -27,6 +27,7 @@
 //! too: `--target k=VALUE` sets the factor to VALUE / k_eff(factor 1) and verifies it by a second
 //! run on the same specimens.
 
+use rockcut_systems::parallel::on_pool_worker;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -34,19 +35,20 @@ use std::time::Instant;
 use serde::Serialize;
 
 use rockcut_systems::heat::{
-    heat_only_schedule, pair_conductances, HeatLedger, HeatParameters, HeatPlugin, Partition,
-    Thermal, ThermalInterval, ThermalSolid,
+    pair_conductances, HeatLedger, HeatParameters, HeatPlugin, Partition, Thermal, ThermalInterval,
+    ThermalSolid,
 };
 use rockcut_systems::packing::PackingStats;
 use rockcut_systems::params::{Dimension, SimClock};
 use rockcut_systems::particles::Particles;
+use rockcut_systems::stages::FrozenMechanics;
 use rockcut_systems::Simulation;
 
 use crate::csv_table::table_with_header;
 use crate::error::AppError;
 use crate::files::{write_atomic, write_files_into};
 use crate::lab::series::{specimen_files, specimen_folder, specimen_series, Scatter, COLORS};
-use crate::lab::{prepare_specimen, LabOverrides, LabTest, Specimen};
+use crate::lab::{specimen_simulation, LabOverrides, LabTest, Specimen};
 use crate::scene::heat_section::RockThermalSpec;
 use crate::scene::material_file::{to_ron, MaterialFile, RockMaterial};
 use crate::scene::Positive;
@@ -495,10 +497,12 @@ pub fn run_conductivity(
     opts: &ConductivityOptions,
     stop: &AtomicBool,
 ) -> Result<ConductivityResult, AppError> {
-    let mut run = ConductivityRun::new(file, opts)?;
-    let started = Instant::now();
-    let (reading, windows) = run.run_to_steady(stop)?;
-    run.result(reading, windows, started)
+    on_pool_worker(|| {
+        let mut run = ConductivityRun::new(file, opts)?;
+        let started = Instant::now();
+        let (reading, windows) = run.run_to_steady(stop)?;
+        run.result(reading, windows, started)
+    })
 }
 
 impl<'a> ConductivityRun<'a> {
@@ -507,9 +511,8 @@ impl<'a> ConductivityRun<'a> {
         let thermal = thermal_of(file)?;
         let (cold, hot) = (opts.cold_c, opts.hot_c);
         check_temperatures(cold, hot)?;
-        let (spec, prepared) = prepare_specimen(file, LabTest::Ucs)?;
-        let packing = prepared.packings[0];
-        let mut sim = crate::scene::setup::simulation(prepared.setup, prepared.bond_plugins);
+        let (spec, ready, _) = specimen_simulation(file, LabTest::Ucs)?;
+        let (packing, mut sim) = (ready.packings[0], ready.sim);
         let layout = Layout::of(sim.particles(), &spec, file.material.dimension);
         if !layout.fits() {
             return Err(AppError(format!(
@@ -528,7 +531,7 @@ impl<'a> ConductivityRun<'a> {
             cold,
             fixed,
         ));
-        sim.schedule = heat_only_schedule();
+        sim.world.insert_resource(FrozenMechanics);
         let pairs = pair_conductances(&sim);
         let capacity = start_on_linear_profile(&mut sim, &layout, cold, hot);
         let relaxation = Relaxation::of(&layout, capacity);

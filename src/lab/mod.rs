@@ -19,6 +19,7 @@ pub mod calibrate_command;
 pub mod conductivity;
 pub mod series;
 
+use rockcut_systems::parallel::on_pool_worker;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -37,7 +38,7 @@ use crate::error::AppError;
 use crate::files::write_files_into;
 use crate::progress::Progress;
 use crate::scene::material_file::{MaterialFile, RockMaterial};
-use crate::scene::setup::prepare;
+use crate::scene::setup::{prepare, with_physics, Ready};
 use crate::scene::{
     ColorBy, DtSpec, EndSpec, OutputSpec, SafetyFactor, Scene, SceneFile, ShapeSpec, SpecimenSpec,
     TimeSpec, WallSpec,
@@ -298,7 +299,7 @@ fn lab_scene(material: &RockMaterial, test: LabTest, spec: &Specimen) -> Scene {
         supports: Vec::new(),
         time: TimeSpec {
             dt: DtSpec::Auto {
-                safety: SafetyFactor(0.5),
+                safety: SafetyFactor(material.lab.dt_safety),
             },
             end: EndSpec::Steps(0),
         },
@@ -415,12 +416,12 @@ fn radial(x: DVec3, axis: DVec3) -> f64 {
     DVec3::new(x.x - axis.x, 0.0, x.z - axis.z).length()
 }
 
-/// The specimen of `test` for `file`'s material, packed and bonded as a scene would be, with
-/// its platens (the conductivity test uses the UCS specimen and ignores them).
-pub(crate) fn prepare_specimen(
+/// The specimen of `test` as a scene, built by the road every scene takes (`prepare`, then
+/// `with_physics`), with its platens seated on it in between; and the height between them (m).
+pub(crate) fn specimen_simulation(
     file: &MaterialFile,
     test: LabTest,
-) -> Result<(Specimen, crate::scene::setup::Prepared), AppError> {
+) -> Result<(Specimen, Ready, f64), AppError> {
     let spec = specimen(&file.material, test);
     let scene = lab_scene(&file.material, test, &spec);
     // Errors of the generated scene point into the material file, where its fields come from.
@@ -430,7 +431,9 @@ pub(crate) fn prepare_specimen(
         scene,
         warnings: Vec::new(),
     };
-    Ok((spec, prepare(&scene_file)?))
+    let mut prepared = prepare(&scene_file)?;
+    let loaded_height = seat_platens(&mut prepared.setup);
+    Ok((spec, with_physics(&scene_file, prepared)?, loaded_height))
 }
 
 /// Runs one laboratory test of `file`'s material.
@@ -440,38 +443,39 @@ pub fn run_lab(
     opts: &LabOptions,
     stop: &AtomicBool,
 ) -> Result<LabResult, AppError> {
-    let (spec, mut prepared) = prepare_specimen(file, test)?;
-    let loaded_height = seat_platens(&mut prepared.setup);
-    let packing = prepared.packings[0];
-    let dt = prepared.setup.dt;
-    let mut sim = crate::scene::setup::simulation(prepared.setup, prepared.bond_plugins);
-    let rig = Rig::new(file, test, spec, &sim, loaded_height)?;
-    let max_steps = (opts.max_platen_strain / (file.material.lab.strain_rate * dt)).ceil() as u64;
-    let rec = match (&opts.rerun, &opts.recording) {
-        (RerunMode::Off, _) => None,
-        (mode, path) => {
-            let path = path
-                .clone()
-                .unwrap_or_else(|| PathBuf::from("recording.rrd"));
-            open_stream(mode, &path)?
+    on_pool_worker(|| {
+        let (spec, ready, loaded_height) = specimen_simulation(file, test)?;
+        let (packing, mut sim) = (ready.packings[0], ready.sim);
+        let dt = sim.clock().dt;
+        let rig = Rig::new(file, test, spec, &sim, loaded_height)?;
+        let max_steps =
+            (opts.max_platen_strain / (file.material.lab.strain_rate * dt)).ceil() as u64;
+        let rec = match (&opts.rerun, &opts.recording) {
+            (RerunMode::Off, _) => None,
+            (mode, path) => {
+                let path = path
+                    .clone()
+                    .unwrap_or_else(|| PathBuf::from("recording.rrd"));
+                open_stream(mode, &path)?
+            }
+        };
+        if let Some(rec) = &rec {
+            attach_logger(
+                &mut sim,
+                rec.clone(),
+                (max_steps / 300).max(1),
+                ColorBy::Damage,
+            )?;
         }
-    };
-    if let Some(rec) = &rec {
-        attach_logger(
-            &mut sim,
-            rec.clone(),
-            (max_steps / 300).max(1),
-            ColorBy::Damage,
-        )?;
-    }
-    let started = Instant::now();
-    let loading = rig.load(&mut sim, opts, stop, max_steps)?;
-    let wall_seconds = started.elapsed().as_secs_f64();
-    let result = rig.result(&sim, loading, packing, wall_seconds);
-    if let Some(rec) = rec {
-        close_stream(&mut sim, rec, &opts.rerun);
-    }
-    Ok(result)
+        let started = Instant::now();
+        let loading = rig.load(&mut sim, opts, stop, max_steps)?;
+        let wall_seconds = started.elapsed().as_secs_f64();
+        let result = rig.result(&sim, loading, packing, wall_seconds);
+        if let Some(rec) = rec {
+            close_stream(&mut sim, rec, &opts.rerun);
+        }
+        Ok(result)
+    })
 }
 
 /// Moves the platens onto the specimen's outermost particles, so that the loading starts at

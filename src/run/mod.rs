@@ -14,6 +14,7 @@ pub mod vtk_output;
 pub mod wear_output;
 pub mod wear_summary;
 
+use rockcut_systems::parallel::on_pool_worker;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -151,30 +152,34 @@ pub fn run_scene(
     opts: &RunOptions,
     stop: &AtomicBool,
 ) -> Result<RunSummary, AppError> {
-    clear_run_folder(&opts.out)?;
-    write_preparing_summary(file, &opts.out)?;
-    let mut run = Run::start(file, opts, None)?;
-    run.attach_outputs()?;
-    run.go(stop)
+    on_pool_worker(|| {
+        clear_run_folder(&opts.out)?;
+        write_preparing_summary(file, &opts.out)?;
+        let mut run = Run::start(file, opts, None)?;
+        run.attach_outputs()?;
+        run.go(stop)
+    })
 }
 
 /// Continues the run in `dir` from its checkpoint, with the options it was started with
 /// (`progress` and `threads` are this call's).
 pub fn resume_run(dir: &Path, progress: bool, stop: &AtomicBool) -> Result<RunSummary, AppError> {
-    let checkpoint = CheckpointFile::read(dir)?;
-    let file = SceneFile::parse(&checkpoint.scene_path, checkpoint.scene_text.clone())?;
-    let opts = RunOptions {
-        out: dir.to_owned(),
-        progress,
-        ..checkpoint.options()
-    };
-    let mut run = Run::start(&file, &opts, Some(&checkpoint))?;
-    run.sim
-        .restore(&checkpoint.state)
-        .map_err(|e| AppError(format!("{}: {e}", dir.join(CHECKPOINT_NAME).display())))?;
-    run.reload_histories()?;
-    run.attach_outputs()?;
-    run.go(stop)
+    on_pool_worker(|| {
+        let checkpoint = CheckpointFile::read(dir)?;
+        let file = SceneFile::parse(&checkpoint.scene_path, checkpoint.scene_text.clone())?;
+        let opts = RunOptions {
+            out: dir.to_owned(),
+            progress,
+            ..checkpoint.options()
+        };
+        let mut run = Run::start(&file, &opts, Some(&checkpoint))?;
+        run.sim
+            .restore(&checkpoint.state)
+            .map_err(|e| AppError(format!("{}: {e}", dir.join(CHECKPOINT_NAME).display())))?;
+        run.reload_histories()?;
+        run.attach_outputs()?;
+        run.go(stop)
+    })
 }
 
 /// The steady-cut rule of a scene: its `output.steady` lengths, each left out a multiple of the

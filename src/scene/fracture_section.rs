@@ -10,7 +10,7 @@ use rockcut_systems::Simulation;
 use crate::scene::{Positive, Scene};
 
 /// `fracture: (energy: G_f)` in a material's micro parameters.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FractureSpec {
     /// G_f (J/m²): the energy a bond spends per unit of its area after its peak,

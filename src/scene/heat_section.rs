@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use rockcut_systems::heat::{
     HeatParameters, HeatPlugin, Partition, ThermalInterval, ThermalSolid, TipMaterial, ToolThermal,
@@ -19,7 +19,7 @@ use crate::scene::tool_material::{TipSpec, ToolMaterial};
 use crate::scene::{NonNegative, Positive, SafetyFactor, SceneError, SceneFile, UnitFraction};
 
 /// A rock's thermal properties (a material file's or an inline material's `thermal`).
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RockThermalSpec {
     /// The solid rock's conductivity (W/(m·K)).

@@ -15,7 +15,7 @@ use crate::scene::{
 };
 
 /// Sizes and loading of the virtual laboratory tests.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LabSpec {
     /// UCS specimen: width of the 2D prism or diameter of the 3D cylinder (m).
@@ -32,6 +32,10 @@ pub struct LabSpec {
     pub stop_fraction: f64,
     /// Specimens per test (packing seeds s, s+1, …); the properties are their means.
     pub specimens: usize,
+    /// The time step as a fraction of the critical one, as a scene's `Auto(safety)`. E and ν do
+    /// not depend on it; a specimen's strengths change with it as with its packing seed
+    /// (docs/laboratory.md, "the time step").
+    pub dt_safety: f64,
 }
 
 impl Default for LabSpec {
@@ -44,6 +48,7 @@ impl Default for LabSpec {
             strain_rate: 0.125,
             stop_fraction: 0.5,
             specimens: 1,
+            dt_safety: 0.9,
         }
     }
 }
@@ -98,6 +103,12 @@ impl LabSpec {
                 self.stop_fraction
             ));
         }
+        if !(self.dt_safety > 0.0 && self.dt_safety <= 1.0) {
+            return Err(format!(
+                "lab.dt_safety = {} must lie in (0, 1]: the step is that fraction of the critical one (0.9 by default)",
+                self.dt_safety
+            ));
+        }
         Ok(())
     }
 }
@@ -113,7 +124,7 @@ pub struct MacroProperties {
 }
 
 /// A rock material file.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RockMaterial {
     pub name: String,
@@ -129,10 +140,10 @@ pub struct RockMaterial {
     #[serde(default)]
     pub lab: LabSpec,
     /// What the laboratory tests gave for these micro parameters (written by `rockcut calibrate`).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub measured: Option<MacroProperties>,
     /// Thermal properties of the rock (needed by scenes with a `heat` section).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub thermal: Option<crate::scene::heat_section::RockThermalSpec>,
 }
 
@@ -184,97 +195,15 @@ pub fn radius_range(packing: &PackingKind) -> (f64, f64) {
     }
 }
 
-/// The RON text of a material file, with the units in comments.
+/// The RON text of a material file: `header` as comment lines, then the material as `ron`
+/// writes it (the fields' units are in scenes/materials/README.md and on the fields here).
 pub fn to_ron(m: &RockMaterial, header: &str) -> String {
-    let micro = &m.micro;
-    let packing = match m.packing.0 {
-        PackingKind::Random {
-            r_min,
-            r_max,
-            seed,
-            solid_fraction,
-        } => {
-            let fraction =
-                solid_fraction.map_or(String::new(), |f| format!(", solid_fraction: {f}"));
-            format!("Random(r_min: {r_min:?}, r_max: {r_max:?}, seed: {seed}{fraction})")
-        }
-        PackingKind::Regular { radius } => format!("Regular(radius: {radius:?})"),
-    };
-    let damping = match m.damping {
-        DampingSpec::None => "None".to_owned(),
-        DampingSpec::Local { coefficient } => format!("Local(coefficient: {})", coefficient.0),
-        DampingSpec::Viscous { ratio } => format!("Viscous(ratio: {})", ratio.0),
-    };
-    let (stiffness, strength) = match m.dimension {
-        Dimension::D2 => ("N/m per m of thickness (Pa)", "N per m of thickness (N/m)"),
-        Dimension::D3 => ("N/m", "N"),
-    };
-    let l = &m.lab;
-    let measured = m.measured.map_or(String::new(), |p| {
-        format!(
-            "    // What the laboratory tests give for these micro parameters.\n    measured: (\n        young_modulus_pa: {:.5e},\n        poisson_ratio: {:.4},\n        compressive_strength_pa: {:.5e},\n        tensile_strength_pa: {:.5e},\n    ),\n",
-            p.young_modulus_pa,
-            p.poisson_ratio,
-            p.compressive_strength_pa,
-            p.tensile_strength_pa
-        )
-    });
-    let thermal = m.thermal.map_or(String::new(), |t| {
-        format!(
-            "    // Thermal properties of the rock (scenes with a heat section).\n    thermal: (\n        conductivity_w_per_m_k: {:?},\n        specific_heat_j_per_kg_k: {:?},\n        conductivity_factor: {:?},\n    ),\n",
-            t.conductivity_w_per_m_k.0, t.specific_heat_j_per_kg_k.0, t.conductivity_factor.0
-        )
-    });
     let comment: String = header.lines().map(|l| format!("// {l}\n")).collect();
-    format!(
-        "{comment}RockMaterial(\n    name: \"{name}\",\n    dimension: {dim:?},\n    micro: (\n        density: {density:?},   // kg/m³\n        kn: {kn:e},   // {stiffness}\n        kt: {kt:e},   // {stiffness}\n        rn: {rn:e},   // {strength}\n        rt: {rt:e},   // {strength}\n        friction: {friction:?},\n{moments}{dissipation}    ),\n    packing: {packing},   // m\n    bond_gap: {gap:?},\n    damping: {damping},\n    lab: (\n        ucs_width: {uw:?},   // m\n        ucs_height: {uh:?},   // m (0: twice the width)\n        brazilian_diameter: {bd:?},   // m\n        brazilian_thickness: {bt:?},   // m (3D; 0: half the diameter)\n        strain_rate: {rate:?},   // 1/s\n        stop_fraction: {stop:?},\n        specimens: {specimens},\n    ),\n{measured}{thermal})\n",
-        name = m.name,
-        dim = m.dimension,
-        density = micro.density.0,
-        kn = micro.kn.0,
-        kt = micro.kt.0,
-        rn = micro.rn.0,
-        rt = micro.rt.0,
-        friction = micro.friction.0,
-        moments = micro.moments.map_or(String::new(), |m| format!(
-            "        // Bonds carry moments: bond radius = radius_ratio × the smaller particle's.\n        moments: (radius_ratio: {:?}, moment_contribution: {:?}),\n",
-            m.radius_ratio.0, m.moment_contribution.0
-        )),
-        dissipation = dissipation_lines(micro),
-        gap = m.bond_gap.0,
-        uw = l.ucs_width,
-        uh = l.ucs_height,
-        bd = l.brazilian_diameter,
-        bt = l.brazilian_thickness,
-        rate = l.strain_rate,
-        stop = l.stop_fraction,
-        specimens = l.specimens,
-    )
-}
-
-/// The micro parameters' dissipation lines (restitution, bond damping, fracture energy), when
-/// set.
-fn dissipation_lines(micro: &MaterialSpec) -> String {
-    let mut out = String::new();
-    if let Some(e) = micro.restitution {
-        out.push_str(&format!(
-            "        restitution: {:?},   // of unbonded contacts\n",
-            e.0
-        ));
-    }
-    if let Some(z) = micro.bond_damping_ratio {
-        out.push_str(&format!(
-            "        bond_damping_ratio: {:?},   // of intact bonds\n",
-            z.0
-        ));
-    }
-    if let Some(f) = micro.fracture {
-        out.push_str(&format!(
-            "        fracture: (energy: {:?}),   // J/m²: bonds soften and spend it\n",
-            f.energy.0
-        ));
-    }
-    out
+    let config = ron::ser::PrettyConfig::new().struct_names(true);
+    let body = crate::scene::ron_options()
+        .to_string_pretty(m, config)
+        .expect("a material serialises: its fields are numbers, names and plain enums");
+    format!("{comment}{body}\n")
 }
 
 /// Micro parameters with a positive check, for code that builds materials.
@@ -291,5 +220,73 @@ pub fn micro(density: f64, kn: f64, kt: f64, rn: f64, rt: f64, friction: f64) ->
         restitution: None,
         bond_damping_ratio: None,
         fracture: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A material with every optional field set, as a person would write it.
+    const FULL: &str = "RockMaterial(name: \"full\", dimension: D3,
+        micro: (density: 2650.0, kn: 1.370048231978227e10, kt: 3.4e9, rn: 4.1e4, rt: 2.0e5,
+                friction: 0.5, moments: (radius_ratio: 0.8, moment_contribution: 0.25),
+                restitution: 0.3, bond_damping_ratio: 0.05, fracture: (energy: 40.0),
+                thermal: (conductivity_w_per_m_k: 3.0, specific_heat_j_per_kg_k: 800.0)),
+        packing: Random(r_min: 1.0e-3, r_max: 1.5e-3, seed: 4, solid_fraction: 0.62),
+        bond_gap: 1.0, damping: Viscous(ratio: 0.1),
+        lab: (ucs_width: 0.024, strain_rate: 0.25, specimens: 2, dt_safety: 0.7),
+        measured: (young_modulus_pa: 1.86199e10, poisson_ratio: 0.2284,
+                   compressive_strength_pa: 1.27376e8, tensile_strength_pa: 1.22133e7),
+        thermal: (conductivity_w_per_m_k: 3.0, specific_heat_j_per_kg_k: 880.0,
+                  conductivity_factor: 0.5393))";
+
+    fn parse(text: String) -> RockMaterial {
+        MaterialFile::parse(Path::new("full.ron"), text)
+            .expect("parses")
+            .material
+    }
+
+    /// What `to_ron` writes reads back to the same material, to the last bit: writing the
+    /// material read back gives the same text, and the header stays as comments.
+    #[test]
+    fn a_written_material_reads_back_the_same() {
+        let material = parse(FULL.to_owned());
+        let text = to_ron(&material, "written by a test\nsecond line");
+        assert!(text.starts_with("// written by a test\n// second line\nRockMaterial("));
+        let again = parse(text.clone());
+        assert_eq!(to_ron(&again, "written by a test\nsecond line"), text);
+        assert_eq!(
+            again.micro.kn.0.to_bits(),
+            1.370048231978227e10f64.to_bits()
+        );
+        assert_eq!(again.micro.fracture.map(|f| f.energy.0), Some(40.0));
+        assert_eq!(again.lab.dt_safety, 0.7);
+        assert_eq!(
+            again.damping,
+            DampingSpec::Viscous {
+                ratio: crate::scene::Fraction(0.1)
+            }
+        );
+    }
+
+    /// Fields left out stay out, and read back as their defaults.
+    #[test]
+    fn a_written_material_leaves_out_what_is_absent() {
+        let minimal = "RockMaterial(name: \"m\", dimension: D2,
+            micro: (density: 2650.0, kn: 1e10, kt: 2e9, rn: 4e4, rt: 4e4, friction: 0.5),
+            packing: Regular(radius: 1e-3))";
+        let text = to_ron(&parse(minimal.to_owned()), "");
+        for absent in [
+            "measured",
+            "thermal",
+            "moments",
+            "fracture",
+            "restitution",
+            "None",
+        ] {
+            assert!(!text.contains(absent), "{absent} written:\n{text}");
+        }
+        assert_eq!(parse(text).lab, LabSpec::default());
     }
 }

@@ -25,7 +25,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use rockcut_systems::packing::{Axis, PackingKind, Region};
 use rockcut_systems::params::{Damping, Dimension, Material};
@@ -83,6 +83,25 @@ impl TryFrom<f64> for Fraction {
         }
     }
 }
+
+/// The checked numbers serialise as the number they hold, as a file gives it.
+macro_rules! serialize_as_number {
+    ($($t:ty),*) => {$(
+        impl Serialize for $t {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_f64(self.0)
+            }
+        }
+    )*};
+}
+serialize_as_number!(
+    Positive,
+    NonNegative,
+    Fraction,
+    UnitFraction,
+    Restitution,
+    BondRadiusRatio
+);
 
 /// A number in [0, 1].
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
@@ -179,33 +198,41 @@ pub struct Reference {
     pub note: Option<String>,
 }
 
-#[derive(Clone, Copy, Debug, Deserialize)]
+/// Micro parameters (paper section 6). In 2D the stiffnesses and strengths are per metre of
+/// the discs' unit thickness.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSpec {
+    /// kg/m³
     pub density: Positive,
+    /// Normal bond and contact stiffness (N/m; 2D: N/m per m of thickness, Pa).
     pub kn: Positive,
+    /// Tangential stiffness (N/m; 2D: Pa).
     pub kt: NonNegative,
+    /// Normal bond strength Rn (N; 2D: N per m of thickness, N/m).
     pub rn: Positive,
+    /// Tangential bond strength Rt (N; 2D: N/m).
     pub rt: Positive,
+    /// Friction coefficient of contacts between particles.
     pub friction: NonNegative,
     /// Thermal properties, needed when the scene has a `heat` section.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub thermal: Option<crate::scene::heat_section::RockThermalSpec>,
     /// Bonds that also carry bending and twisting moments (the parallel-bond style of
     /// `rockcut_systems::bond_moments`); absent: the paper's bond law, forces only.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub moments: Option<MomentSpec>,
     /// Coefficient of restitution e of unbonded contacts between particles (0 < e ≤ 1):
     /// normal and tangential dashpots of damping ratio ζ = −ln e / √(π² + ln² e); absent:
     /// elastic contacts.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub restitution: Option<Restitution>,
     /// Damping ratio ζ of the intact bonds' dashpots (fraction of critical, [0, 1)); absent: 0.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bond_damping_ratio: Option<Fraction>,
     /// Bonds that soften after their peak and spend a fracture energy (the softening style of
     /// `rockcut_systems::softening`); absent: the paper's elastic-brittle bonds.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fracture: Option<crate::scene::fracture_section::FractureSpec>,
 }
 
@@ -237,7 +264,7 @@ impl Restitution {
 }
 
 /// The moment-carrying bond's parameters.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MomentSpec {
     /// λ: the bond's radius as a fraction of the smaller particle's radius.
@@ -285,7 +312,7 @@ impl MaterialSpec {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 pub enum DampingSpec {
     None,
     Local { coefficient: Fraction },
@@ -423,6 +450,13 @@ enum RawPacking {
     },
 }
 
+/// Written as the packing it holds, as a file gives it.
+impl Serialize for PackingSpec {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.0.serialize(s)
+    }
+}
+
 impl TryFrom<RawPacking> for PackingSpec {
     type Error = String;
     fn try_from(raw: RawPacking) -> Result<Self, String> {
@@ -489,7 +523,7 @@ pub struct WallSpec {
     #[serde(default)]
     pub friction: NonNegative,
     /// Coefficient of restitution of the wall's contacts (absent: elastic).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub restitution: Option<Restitution>,
 }
 
@@ -512,7 +546,7 @@ pub struct ToolSpec {
     #[serde(default)]
     pub friction: NonNegative,
     /// Coefficient of restitution of the tool's contacts with the rock (absent: elastic).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub restitution: Option<Restitution>,
     /// 2D: the tool made of discrete elements filling its section (absent: its surface); see
     /// `element_tools`.
@@ -1032,11 +1066,16 @@ pub fn read_text(path: &Path, what: &str) -> Result<String, SceneError> {
     })
 }
 
+/// The options scene and material files are read and written with: `Some` left implicit, as
+/// people write it.
+pub fn ron_options() -> ron::Options {
+    ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+}
+
 /// Parses RON text (optional fields take plain values: `segments: 16`, not `Some(16)`) into an
 /// error that names the file, line and column.
 pub fn parse_ron<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T, SceneError> {
-    let options =
-        ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+    let options = ron_options();
     let spanned = |e: ron::error::SpannedError, field: String| {
         let (line, column) = where_to_fix(text, &e);
         SceneError {

@@ -50,7 +50,7 @@ pub struct BondPlugins {
 }
 
 /// The simulation of `setup` with the bond physics its materials ask for.
-pub fn simulation(setup: AssemblySetup, bond_plugins: BondPlugins) -> Simulation {
+fn simulation(setup: AssemblySetup, bond_plugins: BondPlugins) -> Simulation {
     let mut sim = Simulation::new(setup);
     if let Some(moments) = bond_plugins.moments {
         sim.add_physics(moments);

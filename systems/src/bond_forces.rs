@@ -13,6 +13,7 @@ use crate::bonds::{bond_law, contact_strain_energy, Bond, BondLaw, Bonds};
 use crate::contacts::{contact_event_energy, frictional_contact};
 use crate::dim::Dim;
 use crate::interaction::{effective_mass, ContactRecord, PairForce};
+use crate::parallel::PAIRS_PER_TASK;
 use crate::params::{Damping, Dashpot, Materials, SimClock};
 use crate::particles::Particles;
 use crate::softening::{softening_law, BondSoftening, SofteningBond};
@@ -177,7 +178,7 @@ pub fn bond_forces<D: Dim>(
         let moment_chunks = optional(moments.as_mut().map(|m| m.per_chunk(LANES)), n);
         let broken_by_moment: u64 = chunks
             .zip(softening.zip(moment_chunks))
-            .with_min_len(256 / LANES)
+            .with_min_len(PAIRS_PER_TASK / LANES)
             .map(|(((bonds, f), records), plugins)| {
                 step.run_chunk::<D>((bonds, f, records), plugins, lanes)
             })

@@ -9,6 +9,7 @@ use crate::dim::Dim;
 use crate::interaction::{
     advance_shear, effective_mass, ContactRecord, Incidence, PairForce, PairKinematics,
 };
+use crate::parallel::PAIRS_PER_TASK;
 use crate::params::{ContactLaw, Damping, Dashpot, Materials, SimClock};
 use crate::particles::Particles;
 
@@ -265,7 +266,7 @@ pub fn contact_forces<D: Dim>(
         list.par_iter_mut()
             .zip(forces.par_iter_mut())
             .zip(records.par_iter_mut())
-            .with_min_len(256)
+            .with_min_len(PAIRS_PER_TASK)
             .for_each(|((c, f), record)| {
                 let (i, j) = (c.i as usize, c.j as usize);
                 let kin = D::kinematics(p, i, j);

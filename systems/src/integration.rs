@@ -6,6 +6,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::dim::Dim;
+use crate::parallel::PARTICLES_PER_TASK;
 use crate::params::{Damping, Gravity, SimClock};
 use crate::particles::Particles;
 
@@ -19,6 +20,7 @@ pub fn gravity_forces(gravity: Res<Gravity>, mut assembly: Query<&mut Particles>
         force
             .par_iter_mut()
             .zip(mass.par_iter())
+            .with_min_len(PARTICLES_PER_TASK)
             .for_each(|(f, &m)| *f += m * gravity.0);
     }
 }
@@ -79,6 +81,7 @@ pub fn integrate<D: Dim>(
             .zip(force.par_iter())
             .zip(torque.par_iter())
             .zip(mass.par_iter().zip(inertia.par_iter()))
+            .with_min_len(PARTICLES_PER_TASK)
             .for_each(|(((((x, v), w), f), t), (&m, &inertia))| {
                 let mut fi = D::in_plane(*f);
                 let mut ti = D::about_normal(*t);

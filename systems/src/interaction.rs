@@ -11,6 +11,7 @@ use crate::bonds::Bonds;
 use crate::contacts::Contacts;
 
 use crate::dim::Dim;
+use crate::parallel::PAIRS_PER_TASK;
 use crate::particles::Particles;
 
 /// Geometry and relative motion of particle j with respect to particle i.
@@ -263,7 +264,7 @@ impl Incidence {
     pub fn accumulate(&self, out: &mut [f64], value: impl Fn(usize, usize, u32) -> f64 + Sync) {
         out.par_iter_mut()
             .enumerate()
-            .with_min_len(512)
+            .with_min_len(PAIRS_PER_TASK)
             .for_each(|(i, o)| {
                 for (k, side) in self.of(i) {
                     *o += value(i, k, side);
@@ -330,7 +331,7 @@ pub fn apply_pair_forces(
             .par_iter_mut()
             .zip(torque.par_iter_mut())
             .enumerate()
-            .with_min_len(512)
+            .with_min_len(PAIRS_PER_TASK)
             .for_each(|(i, (f, t))| {
                 (*f, *t) = (DVec3::ZERO, DVec3::ZERO);
                 let r = radius[i];

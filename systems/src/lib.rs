@@ -21,6 +21,7 @@ pub mod integration;
 pub mod interaction;
 pub mod neighbours;
 pub mod packing;
+pub mod parallel;
 pub mod params;
 pub mod particles;
 pub mod plugin;

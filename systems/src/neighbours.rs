@@ -8,6 +8,7 @@ use rayon::prelude::*;
 
 use crate::bonds::Bonds;
 use crate::contacts::Contacts;
+use crate::parallel::PARTICLES_PER_TASK;
 use crate::params::Dimension;
 use crate::particles::Particles;
 
@@ -174,6 +175,7 @@ impl NeighbourList {
         positions
             .par_iter()
             .zip(self.reference.par_iter())
+            .with_min_len(PARTICLES_PER_TASK)
             .any(|(a, b)| a.distance_squared(*b) > limit)
     }
 

@@ -7,6 +7,7 @@ use crate::bonds::{bond_neighbours, Bonds};
 use crate::checkpoint::CheckpointRegistry;
 use crate::contacts::Contacts;
 use crate::neighbours::{candidate_pairs, NeighbourList};
+use crate::parallel::on_pool_worker;
 use crate::params::{Damping, Dimension, Gravity, Materials, SimClock};
 use crate::particles::Particles;
 use crate::plugin::Physics;
@@ -122,9 +123,10 @@ impl Simulation {
         self.assembly
     }
 
-    /// Advances the state by one time step.
+    /// Advances the state by one time step, on a worker of the current thread pool.
     pub fn step(&mut self) {
-        self.schedule.run(&mut self.world);
+        let (schedule, world) = (&mut self.schedule, &mut self.world);
+        on_pool_worker(|| schedule.run(world));
     }
 
     pub fn clock(&self) -> SimClock {

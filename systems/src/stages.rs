@@ -64,7 +64,36 @@ pub fn stage_schedule() -> Schedule {
     for pair in Stage::ALL.windows(2) {
         schedule.configure_sets(pair[0].before(pair[1]));
     }
+    for mechanical in MECHANICAL_STAGES {
+        schedule.configure_sets(mechanical.run_if(mechanics_running));
+    }
     schedule
+}
+
+/// The stages that move the particles, which [`FrozenMechanics`] skips.
+const MECHANICAL_STAGES: [Stage; 5] = [
+    Stage::Kinematics,
+    Stage::Neighbours,
+    Stage::PairForces,
+    Stage::Forces,
+    Stage::Integration,
+];
+
+/// The particles stand still: the mechanical stages are skipped, the clock advances by Δt a
+/// step, and the later stages (heat above all) run as in any step. A heat-only run (steady
+/// conduction, cooling, the conductivity test) inserts it, where a mechanical Δt would be
+/// needlessly short.
+#[derive(Resource, Clone, Copy, Debug, Default)]
+pub struct FrozenMechanics;
+
+fn mechanics_running(frozen: Option<Res<FrozenMechanics>>) -> bool {
+    frozen.is_none()
+}
+
+/// With [`FrozenMechanics`], the clock's advance that the skipped integration would make.
+fn advance_frozen_clock(mut clock: ResMut<SimClock>) {
+    clock.time += clock.dt;
+    clock.step += 1;
 }
 
 /// The particles' leapfrog update in the Integration stage; systems that hold or drive
@@ -109,5 +138,9 @@ fn add_mechanics<D: Dim>(schedule: &mut Schedule) {
         integration::integrate::<D>
             .in_set(ParticleMotion)
             .in_set(Stage::Integration),
+        advance_frozen_clock
+            .run_if(resource_exists::<FrozenMechanics>)
+            .after(Stage::Integration)
+            .before(Stage::Heat),
     ));
 }

@@ -9,6 +9,7 @@ use crate::contacts::{contact_event_energy, frictional_contact, parting_slip_ene
 use crate::dim::Spatial;
 use crate::interaction::{carry_shear, ContactRecord, PairForce, PairKinematics};
 use crate::neighbours::NeighbourList;
+use crate::parallel::PAIRS_PER_TASK;
 use crate::params::{ContactLaw, Damping, Dashpot, SimClock};
 use crate::particles::Particles;
 use crate::plugin::Physics;
@@ -224,7 +225,7 @@ pub fn wall_forces(
             let stepped: Vec<WallStep> = candidates
                 .par_iter()
                 .zip(shear.par_iter_mut())
-                .with_min_len(256)
+                .with_min_len(PAIRS_PER_TASK)
                 .map(|(&i, shear)| {
                     let was_touching = previous.binary_search_by_key(&i, |r| r.0).is_ok();
                     wall_step(wall, p, i as usize, shear, was_touching, &damping, clock.dt)

@@ -10,11 +10,12 @@ use glam::DVec3;
 use rockcut_systems::bonds::BondLaw;
 use rockcut_systems::heat::conduction::BOND_RADIUS_RATIO;
 use rockcut_systems::heat::{
-    balance_error, heat_only_schedule, stored_heat, HeatLedger, HeatParameters, HeatPlugin,
-    Partition, Thermal, ThermalInterval, ThermalSolid, ToolThermal, SUBSTEP_FRACTION,
+    balance_error, stored_heat, HeatLedger, HeatParameters, HeatPlugin, Partition, Thermal,
+    ThermalInterval, ThermalSolid, ToolThermal, SUBSTEP_FRACTION,
 };
 use rockcut_systems::params::{ContactLaw, Dimension, Materials};
 use rockcut_systems::particles::Particles;
+use rockcut_systems::stages::FrozenMechanics;
 use rockcut_systems::tool_geometry::ToolSurface;
 use rockcut_systems::tools::{Tool, ToolFacets, ToolMotion};
 use rockcut_systems::{bonds::Bonds, AssemblySetup, Simulation, Stage};
@@ -81,7 +82,7 @@ fn thermal_assembly(
         tools: vec![],
         fixed,
     });
-    sim.schedule = heat_only_schedule();
+    sim.world.insert_resource(FrozenMechanics);
     sim
 }
 

@@ -21,6 +21,7 @@ use crate::bonds::Bonds;
 use crate::contacts::Contacts;
 use crate::interaction::Incidence;
 use crate::neighbours::NeighbourList;
+use crate::parallel::PAIRS_PER_TASK;
 use crate::params::{Dimension, SimClock};
 use crate::particles::Particles;
 use crate::plugin::Physics;
@@ -301,6 +302,7 @@ fn bond_conductances(dim: Dimension, p: &Particles, bonds: &Bonds, rock: &RockTh
     bonds
         .list
         .par_iter()
+        .with_min_len(PAIRS_PER_TASK)
         .map(|b| pair_conductance(dim, p, rock, b.i as usize, b.j as usize, b.intact))
         .collect()
 }
@@ -316,6 +318,7 @@ fn contact_conductances(
     contacts
         .list
         .par_iter()
+        .with_min_len(PAIRS_PER_TASK)
         .map(|c| pair_conductance(dim, p, rock, c.i as usize, c.j as usize, false))
         .collect()
 }
@@ -695,20 +698,6 @@ pub fn balance_error(sim: &Simulation) -> f64 {
         - l.convected_j
         - l.worn_away_j;
     residual.abs() / scale
-}
-
-/// A schedule that advances only the thermal problem: each run moves the clock by one step of
-/// Δt and runs the thermal step when it is due (steady conduction, cooling, the conductivity
-/// test, where the particles stand still and a mechanical Δt would be needlessly short).
-pub fn heat_only_schedule() -> bevy_ecs::schedule::Schedule {
-    let mut schedule = crate::stages::stage_schedule();
-    schedule.add_systems((advance_clock, thermal_step).chain().in_set(Stage::Heat));
-    schedule
-}
-
-fn advance_clock(mut clock: ResMut<SimClock>) {
-    clock.time += clock.dt;
-    clock.step += 1;
 }
 
 /// The highest particle temperature (°C).
