@@ -27,7 +27,6 @@
 //! too: `--target k=VALUE` sets the factor to VALUE / k_eff(factor 1) and verifies it by a second
 //! run on the same specimens.
 
-use rockcut_systems::parallel::on_pool_worker;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -39,6 +38,7 @@ use rockcut_systems::heat::{
     ThermalSolid,
 };
 use rockcut_systems::packing::PackingStats;
+use rockcut_systems::parallel::on_pool_worker;
 use rockcut_systems::params::{Dimension, SimClock};
 use rockcut_systems::particles::Particles;
 use rockcut_systems::stages::FrozenMechanics;

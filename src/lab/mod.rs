@@ -19,7 +19,6 @@ pub mod calibrate_command;
 pub mod conductivity;
 pub mod series;
 
-use rockcut_systems::parallel::on_pool_worker;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -29,6 +28,7 @@ use serde::Serialize;
 
 use rockcut_systems::fragments::Clusters;
 use rockcut_systems::packing::{Axis, PackingKind, PackingStats, Region};
+use rockcut_systems::parallel::on_pool_worker;
 use rockcut_systems::params::Dimension;
 use rockcut_systems::particles::Particles;
 use rockcut_systems::{AssemblySetup, Simulation};

@@ -14,7 +14,6 @@ pub mod vtk_output;
 pub mod wear_output;
 pub mod wear_summary;
 
-use rockcut_systems::parallel::on_pool_worker;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -24,6 +23,7 @@ use serde::Serialize;
 
 use rockcut_systems::fragments::Clusters;
 use rockcut_systems::packing::PackingStats;
+use rockcut_systems::parallel::on_pool_worker;
 use rockcut_systems::tools::{Tool, ToolLoad, ToolOrder};
 use rockcut_systems::{Simulation, Stage};
 
