@@ -2,6 +2,7 @@
 //! sizes, bond networks and thread counts) and of the shipped cutting scenes, packing times, and
 //! the cost of a tool, of heat, of wear and of Rerun logging, with each scene's time per stage.
 
+mod block_scene;
 mod checkpoint_cost;
 mod stage_profile;
 
@@ -14,7 +15,6 @@ use glam::{DQuat, DVec3};
 use serde::Serialize;
 
 use rockcut_systems::benchmark::{block_particles, bonded_block, R_MAX};
-use rockcut_systems::bond_moments::BondMomentPhysics;
 use rockcut_systems::heat::exposure::exposed_areas;
 use rockcut_systems::heat::{
     thermal_step, tool_contact_heat, wall_contact_heat, HeatLedger, HeatParameters, HeatPlugin,
@@ -24,6 +24,7 @@ use rockcut_systems::params::{ContactLaw, Dimension, SimClock};
 use rockcut_systems::tools::{Tool, ToolFacets, ToolMotion};
 use rockcut_systems::{AssemblySetup, Simulation, Stage};
 
+use self::block_scene::block_simulation;
 use self::stage_profile::{add_stage_clock, reset_stage_clock, shares, stage_times, StageTime};
 use crate::error::AppError;
 use crate::scene::setup::ready;
@@ -123,20 +124,6 @@ pub fn scene_list(choice: &[String]) -> Vec<PathBuf> {
             path => vec![PathBuf::from(path)],
         })
         .collect()
-}
-
-/// The block of `setup` with bonds carrying moments of radius ratio `ratio`, at half the
-/// critical step they leave.
-fn with_moments(setup: &AssemblySetup, ratio: f64) -> Simulation {
-    let plugin = BondMomentPhysics {
-        radius_ratio: vec![ratio; setup.materials.list.len()],
-        moment_contribution: vec![1.0; setup.materials.list.len()],
-    };
-    let mut setup = setup.clone();
-    setup.dt = 0.5 * plugin.critical_time_step(&setup);
-    let mut sim = Simulation::new(setup);
-    sim.add_physics(plugin);
-    sim
 }
 
 /// Steps per second of `sim`: the best of five batches of `steps`/5 steps after a short
@@ -295,12 +282,14 @@ pub fn run(plan: &BenchPlan, json: bool) -> Result<(), AppError> {
                 }
                 let steps = (2.0e7 / setup.particles.len() as f64).clamp(20.0, 2000.0) as usize;
                 for &t in &plan.threads {
-                    let mut sim = Simulation::new(setup.clone());
+                    let mut sim =
+                        pool(most)?.install(|| block_simulation(dim, &particles, gap, None))?;
                     let row = measure("block", &mut sim, t, steps, Some(gap), Vec::new())?;
                     say(line(&row));
                     rows.push(row);
                     for &ratio in &plan.moments {
-                        let mut sim = with_moments(&setup, ratio);
+                        let mut sim = pool(most)?
+                            .install(|| block_simulation(dim, &particles, gap, Some(ratio)))?;
                         let physics = vec![format!("moments {ratio}")];
                         let row = measure("block", &mut sim, t, steps, Some(gap), physics)?;
                         say(line(&row));
