@@ -2,7 +2,9 @@
 //! its packing, material, platens, damping, half the critical step), bonded at a gap and built
 //! by [`ready`], the road of every scene, so that the block rows time what users run.
 
-use glam::DVec3;
+use std::f64::consts::PI;
+
+use glam::{DQuat, DVec3};
 
 use rockcut_systems::benchmark;
 use rockcut_systems::packing::Region;
@@ -11,13 +13,15 @@ use rockcut_systems::particles::Particles;
 use rockcut_systems::Simulation;
 
 use crate::error::AppError;
+use crate::scene::heat_section::RockThermalSpec;
 use crate::scene::material_file::micro;
 use crate::scene::packing_file::SpecimenPacking;
 use crate::scene::setup::ready;
+use crate::scene::tool_shapes::Pick;
 use crate::scene::{
-    BondRadiusRatio, DampingSpec, DtSpec, EndSpec, Fraction, MomentSpec, NonNegative, OutputSpec,
-    Positive, SafetyFactor, Scene, SceneFile, ShapeSpec, SpecimenSpec, TimeSpec, UnitFraction,
-    WallSpec,
+    BondRadiusRatio, DampingSpec, DtSpec, EndSpec, Fraction, MomentSpec, MotionSpec, NonNegative,
+    OutputSpec, Positive, RotationSpec, SafetyFactor, Scene, SceneFile, ShapeSpec, SpecimenSpec,
+    TimeSpec, ToolShapeSpec, ToolSpec, UnitFraction, WallSpec,
 };
 
 /// Platen speed (m/s), as the physics crate's block.
@@ -31,16 +35,22 @@ pub fn block_simulation(
     bond_gap: f64,
     moments: Option<f64>,
 ) -> Result<Simulation, AppError> {
+    simulation_of(block_scene(dim, particles, bond_gap, moments))
+}
+
+/// `scene` (a block scene with what a caller added) built by [`ready`].
+pub fn simulation_of(scene: Scene) -> Result<Simulation, AppError> {
     let file = SceneFile {
         path: "bench_block.ron".into(),
         text: String::new(),
-        scene: block_scene(dim, particles, bond_gap, moments),
+        scene,
         warnings: Vec::new(),
     };
     Ok(ready(&file)?.sim)
 }
 
-fn block_scene(dim: Dimension, p: &Particles, bond_gap: f64, moments: Option<f64>) -> Scene {
+/// The scene of [`block_simulation`], for a caller to add a tool or heat to.
+pub fn block_scene(dim: Dimension, p: &Particles, bond_gap: f64, moments: Option<f64>) -> Scene {
     let m = benchmark::material(dim);
     let mut rock = micro(m.density, m.kn, m.kt, m.rn, m.rt, m.friction);
     rock.moments = moments.map(|ratio| MomentSpec {
@@ -104,6 +114,88 @@ fn block_scene(dim: Dimension, p: &Particles, bond_gap: f64, moments: Option<f64
     }
 }
 
+/// The standard pick, turned half round about z (its tip to −x), its leftmost point 1 µm inside
+/// the outermost particle of the block's +x face near mid-height: a steady, light contact, so
+/// that the particles move (and the neighbour list is rebuilt) as they would without the tool.
+pub fn pressed_pick(dim: Dimension, p: &Particles) -> ToolSpec {
+    let pick = Pick::standard();
+    let surface = match dim {
+        Dimension::D2 => pick.section(),
+        Dimension::D3 => pick.mesh(),
+    }
+    .expect("the standard pick is valid");
+    let (lo, hi) = (0..p.len()).fold(
+        (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)),
+        |(a, b), i| (a.min(p.position[i]), b.max(p.position[i])),
+    );
+    let mid = 0.5 * (lo + hi);
+    let target = (0..p.len())
+        .filter(|&i| {
+            (p.position[i].y - mid.y).abs() < 3e-3 && (p.position[i].z - mid.z).abs() < 3e-3
+        })
+        .max_by(|&a, &b| {
+            (p.position[a].x + p.radius[a]).total_cmp(&(p.position[b].x + p.radius[b]))
+        })
+        .expect("the block has particles at mid-height");
+    let touch = p.position[target] + DVec3::X * (p.radius[target] - 1e-6);
+    let turn = DQuat::from_axis_angle(DVec3::Z, PI);
+    let leftmost = (surface.vertices.iter().map(|&v| turn * v))
+        .min_by(|a, b| a.x.total_cmp(&b.x))
+        .expect("the pick has vertices");
+    let kn = benchmark::material(dim).kn;
+    ToolSpec {
+        name: "pick".into(),
+        shape: ToolShapeSpec::Pick {
+            tip_radius: Positive(pick.tip_radius),
+            cone_angle_deg: Positive(pick.cone_angle_deg),
+            tip_length: Positive(pick.tip_length),
+            body_diameter: Positive(pick.body_diameter),
+            body_length: Positive(pick.body_length),
+            attack_deg: pick.attack_deg,
+            tilt_deg: pick.tilt_deg,
+            segments: Some(pick.segments),
+        },
+        position: touch - leftmost,
+        rotation: Some(RotationSpec {
+            axis: DVec3::Z,
+            angle_deg: 180.0,
+        }),
+        motion: MotionSpec::Translate {
+            velocity: DVec3::ZERO,
+        },
+        kn: Positive(kn),
+        kt: NonNegative(kn),
+        friction: NonNegative(0.4),
+        restitution: None,
+        elements: None,
+    }
+}
+
+/// `scene` with heat on: a sandstone's thermal properties (3 W/(m·K), 800 J/(kg·K)), still air
+/// (10 W/(m²·K)) on the free surface, and a thermal step every `every` steps (automatic when
+/// `None`).
+pub fn heated(mut scene: Scene, every: Option<u64>) -> Scene {
+    for rock in scene.materials.values_mut() {
+        rock.thermal = Some(RockThermalSpec {
+            conductivity_w_per_m_k: Positive(3.0),
+            specific_heat_j_per_kg_k: Positive(800.0),
+            conductivity_factor: Positive(1.0),
+        });
+    }
+    let step = every.map_or("Auto(safety: 0.5, accuracy: 0.1)".to_owned(), |n| {
+        format!("Every({n})")
+    });
+    let section = format!(
+        "(rock_convection_w_per_m2_k: 10.0, tool_convection_w_per_m2_k: 10.0, thermal_step: {step}, tools: {{}})"
+    );
+    scene.heat = Some(
+        crate::scene::ron_options()
+            .from_str(&section)
+            .expect("the bench's heat section is valid"),
+    );
+    scene
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -158,6 +250,24 @@ mod tests {
                     "the platens moved it"
                 );
             }
+        }
+    }
+    /// The overheads' pick and heat go through the scene road: the pick pressed into the block
+    /// is accepted (its start overlap is one a scene may start with) and touches the block, and
+    /// the heated block takes a thermal step every 100 steps when asked.
+    #[test]
+    fn the_overheads_build_their_blocks_on_the_scene_road() {
+        // In a 3D block of 400 spheres (14 mm across) the pressed pick touches nothing; in one of
+        // 3000 (28 mm) it does.
+        for (dim, n) in [(Dimension::D2, 400), (Dimension::D3, 3000)] {
+            let particles = block_particles(dim, n, 3);
+            let (overhead, touching) = crate::bench::tool_overhead(dim, &particles, 1.0).unwrap();
+            assert!(
+                touching > 0 && overhead.is_finite(),
+                "{dim:?}: {touching}, {overhead}"
+            );
+            let (share, n) = crate::bench::heat_overhead(dim, &particles, 1.0, Some(100)).unwrap();
+            assert!(n == 100 && share > 0.0, "{dim:?}: every {n} steps, {share}");
         }
     }
 }

@@ -11,24 +11,21 @@ use std::time::Instant;
 
 use bevy_ecs::prelude::*;
 use bevy_ecs::system::RunSystemOnce;
-use glam::{DQuat, DVec3};
 use serde::Serialize;
 
-use rockcut_systems::benchmark::{block_particles, bonded_block, R_MAX};
+use rockcut_systems::benchmark::block_particles;
 use rockcut_systems::heat::exposure::exposed_areas;
 use rockcut_systems::heat::{
-    thermal_step, tool_contact_heat, wall_contact_heat, HeatLedger, HeatParameters, HeatPlugin,
-    Partition, ThermalInterval, ThermalSolid, EXPOSURE_INTERVAL, SUBSTEP_FRACTION,
+    thermal_step, tool_contact_heat, wall_contact_heat, HeatLedger, EXPOSURE_INTERVAL,
 };
-use rockcut_systems::params::{ContactLaw, Dimension, SimClock};
-use rockcut_systems::tools::{Tool, ToolFacets, ToolMotion};
-use rockcut_systems::{AssemblySetup, Simulation, Stage};
+use rockcut_systems::params::{Dimension, SimClock};
+use rockcut_systems::particles::Particles;
+use rockcut_systems::{Simulation, Stage};
 
 use self::block_scene::block_simulation;
 use self::stage_profile::{add_stage_clock, reset_stage_clock, shares, stage_times, StageTime};
 use crate::error::AppError;
 use crate::scene::setup::ready;
-use crate::scene::tool_shapes::Pick;
 use crate::scene::{ColorBy, SceneFile};
 use crate::view::rerun_log::{log_to_rerun, RerunLogger};
 
@@ -276,11 +273,10 @@ pub fn run(plan: &BenchPlan, json: bool) -> Result<(), AppError> {
                 started.elapsed().as_secs_f64()
             ));
             for &gap in &plan.gaps {
-                let setup = pool(most)?.install(|| bonded_block(dim, particles.clone(), gap));
                 if plan.overheads && gap == plan.gaps[0] {
-                    notes.extend(overhead_notes(&setup, most)?);
+                    notes.extend(overhead_notes(dim, &particles, gap, most)?);
                 }
-                let steps = (2.0e7 / setup.particles.len() as f64).clamp(20.0, 2000.0) as usize;
+                let steps = (2.0e7 / particles.len() as f64).clamp(20.0, 2000.0) as usize;
                 for &t in &plan.threads {
                     let mut sim =
                         pool(most)?.install(|| block_simulation(dim, &particles, gap, None))?;
@@ -464,120 +460,64 @@ fn run_until_engaged(sim: &mut Simulation, limit: u64, seconds: f64) -> bool {
     touching(sim)
 }
 
-/// The cost of a pick pressed into the block and of heat, as notes.
-fn overhead_notes(setup: &AssemblySetup, threads: usize) -> Result<Vec<String>, AppError> {
-    let count = setup.particles.len();
+/// The cost of a pick pressed into the block of `particles` bonded at `gap` and of heat, as
+/// notes.
+fn overhead_notes(
+    dim: Dimension,
+    particles: &Particles,
+    gap: f64,
+    threads: usize,
+) -> Result<Vec<String>, AppError> {
+    let count = particles.len();
     let mut notes = Vec::new();
-    let (overhead, touching) = pool(threads)?.install(|| tool_overhead(setup));
+    let (overhead, touching) = pool(threads)?.install(|| tool_overhead(dim, particles, gap))?;
     notes.push(format!(
         "a pick pressed into the {count}-particle block ({touching} particles touching it): {:+.1} % time per step ({threads} threads)",
         100.0 * overhead
     ));
-    for interval in [ThermalInterval::Every(100), auto_interval()] {
-        let (overhead, n) = pool(threads)?.install(|| heat_overhead(setup, interval));
+    for every in [Some(100), None] {
+        let (overhead, n) = pool(threads)?.install(|| heat_overhead(dim, particles, gap, every))?;
         notes.push(format!(
             "heat on ({count}-particle block, a thermal step every {n} steps{}): {:+.1} % time per step ({threads} threads)",
-            if matches!(interval, ThermalInterval::Auto { .. }) { ", automatic" } else { ", as in a cut" },
+            if every.is_none() { ", automatic" } else { ", as in a cut" },
             100.0 * overhead
         ));
     }
     Ok(notes)
 }
+
 /// How much longer a step takes with a standard pick pressed into the side of the block
-/// (relative: 0.05 is 5 % slower), and how many particles touch the pick at the end.
-pub fn tool_overhead(setup: &AssemblySetup) -> (f64, usize) {
-    let steps = (1.0e7 / setup.particles.len() as f64).clamp(20.0, 1000.0) as usize;
-    let base = steps_per_second(&mut Simulation::new(setup.clone()), steps);
-    let mut with_tool = setup.clone();
-    let (lo, hi) = setup.particles.position.iter().fold(
-        (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)),
-        |(a, b), &x| (a.min(x), b.max(x)),
-    );
-    let pick = Pick::standard();
-    let surface = match setup.dimension {
-        Dimension::D2 => pick.section(),
-        Dimension::D3 => pick.mesh(),
-    }
-    .expect("standard pick");
-    // The pick's leftmost point 1 µm inside the outermost particle of the block's +x face near
-    // mid-height: a steady, light contact, so that the particles move (and the neighbour list
-    // is rebuilt) as they would without the tool.
-    let mid = 0.5 * (lo + hi);
-    let p = &setup.particles;
-    let target = (0..p.len())
-        .filter(|&i| {
-            (p.position[i].y - mid.y).abs() < 3e-3 && (p.position[i].z - mid.z).abs() < 3e-3
-        })
-        .max_by(|&a, &b| {
-            (p.position[a].x + p.radius[a]).total_cmp(&(p.position[b].x + p.radius[b]))
-        })
-        .expect("the block has particles at mid-height");
-    let touch = p.position[target] + DVec3::X * (p.radius[target] - 1e-6);
-    // Turned half round about z, in 2D and 3D alike, so that the tip points to −x.
-    let turn = DQuat::from_rotation_z(std::f64::consts::PI);
-    let leftmost = surface
-        .vertices
-        .iter()
-        .map(|&v| turn * v)
-        .min_by(|a, b| a.x.total_cmp(&b.x))
-        .expect("the pick has vertices");
-    let apex = touch - leftmost;
-    let law = ContactLaw {
-        kn: setup.materials.list[0].kn,
-        kt: setup.materials.list[0].kn,
-        friction: 0.4,
-        damping_ratio: 0.0,
-    };
-    with_tool.tools.push((
-        Tool::new(
-            "pick",
-            law,
-            ToolMotion::translation(DVec3::ZERO),
-            apex,
-            turn,
-        ),
-        ToolFacets::new(surface, 2.0 * R_MAX),
-    ));
-    let mut sim = Simulation::new(with_tool);
+/// ([`block_scene::pressed_pick`]; relative: 0.05 is 5 % slower), and how many particles touch
+/// the pick at the end.
+pub fn tool_overhead(
+    dim: Dimension,
+    particles: &Particles,
+    gap: f64,
+) -> Result<(f64, usize), AppError> {
+    let steps = (1.0e7 / particles.len() as f64).clamp(20.0, 1000.0) as usize;
+    let base = steps_per_second(&mut block_simulation(dim, particles, gap, None)?, steps);
+    let mut scene = block_scene::block_scene(dim, particles, gap, None);
+    scene.tools.push(block_scene::pressed_pick(dim, particles));
+    let mut sim = block_scene::simulation_of(scene)?;
     let with = steps_per_second(&mut sim, steps);
-    (base / with - 1.0, sim.tools()[0].2.contacts)
+    Ok((base / with - 1.0, sim.tools()[0].2.contacts))
 }
 
-fn auto_interval() -> ThermalInterval {
-    ThermalInterval::Auto {
-        safety: 0.5,
-        accuracy: 0.1,
-    }
-}
-
-/// How much longer a step takes with the thermal model on (sandstone, convection from the free
-/// surface at 10 W/(m²·K)), and the mechanical steps per thermal step it ran with. Timing whole
-/// steps with and without heat drowns a few per cent in this machine's noise, so each part is
-/// timed on its own, best of five, and set against the best mechanical step: the thermal step
-/// once every N steps, the exposure update at most every `EXPOSURE_INTERVAL` thermal steps, and
-/// the per-step exchange at wall and tool contacts.
-pub fn heat_overhead(setup: &AssemblySetup, interval: ThermalInterval) -> (f64, u64) {
-    let step = 1.0 / steps_per_second(&mut Simulation::new(setup.clone()), 200);
-    let mut sim = Simulation::new(setup.clone());
-    sim.add_physics(HeatPlugin {
-        parameters: HeatParameters {
-            initial_c: 20.0,
-            ambient_c: 20.0,
-            chi: 1.0,
-            partition: Partition::Effusivity,
-            rock_convection: 10.0,
-            tool_convection: 10.0,
-            interval,
-            substep_fraction: SUBSTEP_FRACTION,
-        },
-        rock: vec![ThermalSolid {
-            density: setup.materials.list[0].density,
-            conductivity: 3.0,
-            specific_heat: 800.0,
-        }],
-        tools: Vec::new(),
-        fixed: Vec::new(),
-    });
+/// How much longer a step takes with the thermal model on ([`block_scene::heated`]; a thermal
+/// step every `every` steps, automatic when `None`), and the mechanical steps per thermal step
+/// it ran with. Timing whole steps with and without heat drowns a few per cent in this
+/// machine's noise, so each part is timed on its own, best of five, and set against the best
+/// mechanical step: the thermal step once every N steps, the exposure update at most every
+/// `EXPOSURE_INTERVAL` thermal steps, and the per-step exchange at wall and tool contacts.
+pub fn heat_overhead(
+    dim: Dimension,
+    particles: &Particles,
+    gap: f64,
+    every: Option<u64>,
+) -> Result<(f64, u64), AppError> {
+    let step = 1.0 / steps_per_second(&mut block_simulation(dim, particles, gap, None)?, 200);
+    let scene = block_scene::block_scene(dim, particles, gap, None);
+    let mut sim = block_scene::simulation_of(block_scene::heated(scene, every))?;
     for _ in 0..20 {
         sim.step();
     }
@@ -603,30 +543,27 @@ pub fn heat_overhead(setup: &AssemblySetup, interval: ThermalInterval) -> (f64, 
     });
     let exposure = best(&mut sim, &|sim| {
         let p = sim.particles();
-        let _ = exposed_areas(setup.dimension, &p.position, &p.radius);
+        let _ = exposed_areas(dim, &p.position, &p.radius);
     });
     let per_step = thermal / n as f64 + exposure / (EXPOSURE_INTERVAL * n) as f64 + contacts;
-    (per_step / step, n)
+    Ok((per_step / step, n))
 }
 
 /// The step rate of a 10k-disc block with and without the Rerun logger at its default
 /// interval, saving to a temporary file.
 fn rerun_overhead() -> Result<String, AppError> {
-    let setup = bonded_block(
-        Dimension::D2,
-        block_particles(Dimension::D2, 10_000, 2),
-        0.05,
-    );
+    let particles = block_particles(Dimension::D2, 10_000, 2);
+    let block = || block_simulation(Dimension::D2, &particles, 0.05, None);
     let interval = crate::scene::OutputSpec::default().rerun_interval;
     let steps = 2000;
-    let base = steps_per_second(&mut Simulation::new(setup.clone()), steps);
+    let base = steps_per_second(&mut block()?, steps);
     let dir = std::env::temp_dir().join(format!("rockcut-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|e| AppError(format!("{}: {e}", dir.display())))?;
     let path = dir.join("bench.rrd");
     let rec = rerun::RecordingStreamBuilder::new("rockcut-bench")
         .save(&path)
         .map_err(|e| AppError(format!("{}: {e}", path.display())))?;
-    let mut logged = Simulation::new(setup);
+    let mut logged = block()?;
     logged
         .world
         .insert_resource(RerunLogger::new(rec.clone(), interval, ColorBy::Damage));
