@@ -10,8 +10,9 @@ use rockcut::run::{run_scene, RunOptions};
 use rockcut::scene::heat_section::heat_plugin;
 use rockcut::scene::setup::prepare;
 use rockcut::scene::SceneFile;
-use rockcut_systems::heat::{Thermal, ToolThermal};
-use rockcut_systems::tools::ToolOrder;
+use rockcut_systems::heat::{HeatLedger, Thermal, ToolThermal};
+use rockcut_systems::stages::FrozenMechanics;
+use rockcut_systems::tools::{ToolContacts, ToolOrder};
 use rockcut_systems::Simulation;
 
 fn options(out: &Path, steps: Option<u64>) -> RunOptions {
@@ -178,4 +179,54 @@ fn a_thermal_horizon_continues_the_cut_to_a_minute_of_cutting() {
         "{} against {rate}",
         horizon.engaged_power_w
     );
+}
+
+/// A cut frozen mid-way ([`FrozenMechanics`]) while its pick slides on the rock keeps
+/// conducting its heat but makes no more: the pick's contacts of the last step, sliding, make
+/// no friction heat, its tool–contact heat stays what the cut made, while the thermal steps go
+/// on, the pick's temperatures change by conduction and the clock advances by Δt a step with the
+/// particles standing still.
+#[test]
+fn a_frozen_cut_conducts_but_makes_no_more_friction_heat() {
+    let file = SceneFile::load(Path::new("tests/scenes/small_pick_heat_2d.ron")).unwrap();
+    let prepared = prepare(&file).unwrap();
+    let steps = prepared.steps / 2;
+    let mut sim = Simulation::new(prepared.setup);
+    sim.add_physics(heat_plugin(&file, &sim).unwrap().unwrap());
+    let tool = sim.world.resource::<ToolOrder>().0[0];
+    let sliding_work = |sim: &Simulation| -> f64 {
+        let contacts = sim.world.get::<ToolContacts>(tool).unwrap();
+        contacts
+            .records
+            .iter()
+            .map(|r| r.record.friction_work)
+            .sum()
+    };
+    for _ in 0..steps {
+        sim.step();
+    }
+    while sliding_work(&sim) == 0.0 {
+        sim.step();
+    }
+    let ledger = |sim: &Simulation| *sim.world.resource::<HeatLedger>();
+    let tool_temperatures = |sim: &Simulation| {
+        sim.world
+            .get::<ToolThermal>(tool)
+            .unwrap()
+            .temperature
+            .clone()
+    };
+    let (cut, hot) = (ledger(&sim), tool_temperatures(&sim));
+    sim.world.insert_resource(FrozenMechanics);
+    let (positions, clock) = (sim.particles().position.clone(), sim.clock());
+    let frozen_steps = 10 * cut.interval;
+    for _ in 0..frozen_steps {
+        sim.step();
+    }
+    let frozen = ledger(&sim);
+    assert_eq!(frozen.tool_contacts_j, cut.tool_contacts_j);
+    assert_eq!(frozen.thermal_steps, cut.thermal_steps + 10);
+    assert_ne!(tool_temperatures(&sim), hot, "the pick conducts");
+    assert_eq!(sim.particles().position, positions);
+    assert_eq!(sim.clock().step, clock.step + frozen_steps);
 }

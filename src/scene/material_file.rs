@@ -275,7 +275,7 @@ mod tests {
     fn a_written_material_leaves_out_what_is_absent() {
         let minimal = "RockMaterial(name: \"m\", dimension: D2,
             micro: (density: 2650.0, kn: 1e10, kt: 2e9, rn: 4e4, rt: 4e4, friction: 0.5),
-            packing: Regular(radius: 1e-3))";
+            packing: Random(r_min: 1e-3, r_max: 1.5e-3))";
         let text = to_ron(&parse(minimal.to_owned()), "");
         for absent in [
             "measured",
@@ -283,6 +283,7 @@ mod tests {
             "moments",
             "fracture",
             "restitution",
+            "solid_fraction",
             "None",
         ] {
             assert!(!text.contains(absent), "{absent} written:\n{text}");

@@ -450,10 +450,37 @@ enum RawPacking {
     },
 }
 
-/// Written as the packing it holds, as a file gives it.
+/// Written as a file gives it: `solid_fraction` only when it is set.
 impl Serialize for PackingSpec {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        self.0.serialize(s)
+        #[derive(Serialize)]
+        enum Written {
+            Random {
+                r_min: f64,
+                r_max: f64,
+                seed: u64,
+                #[serde(skip_serializing_if = "Option::is_none")]
+                solid_fraction: Option<f64>,
+            },
+            Regular {
+                radius: f64,
+            },
+        }
+        match self.0 {
+            PackingKind::Random {
+                r_min,
+                r_max,
+                seed,
+                solid_fraction,
+            } => Written::Random {
+                r_min,
+                r_max,
+                seed,
+                solid_fraction,
+            },
+            PackingKind::Regular { radius } => Written::Regular { radius },
+        }
+        .serialize(s)
     }
 }
 

@@ -79,14 +79,17 @@ const MECHANICAL_STAGES: [Stage; 5] = [
     Stage::Integration,
 ];
 
-/// The particles stand still: the mechanical stages are skipped, the clock advances by Δt a
-/// step, and the later stages (heat above all) run as in any step. A heat-only run (steady
+/// The particles stand still: the mechanical stages are skipped and the clock advances by Δt a
+/// step. The heat stage runs: the tool contacts of the last step conduct but make no friction
+/// heat, the walls' friction heat and the wear (both of the step's sliding) are skipped. A heat-only run (steady
 /// conduction, cooling, the conductivity test) inserts it, where a mechanical Δt would be
 /// needlessly short.
 #[derive(Resource, Clone, Copy, Debug, Default)]
 pub struct FrozenMechanics;
 
-fn mechanics_running(frozen: Option<Res<FrozenMechanics>>) -> bool {
+/// The run condition of the mechanical stages, and of the later systems that take the step's
+/// sliding (the walls' friction heat, the wear): false under [`FrozenMechanics`].
+pub fn mechanics_running(frozen: Option<Res<FrozenMechanics>>) -> bool {
     frozen.is_none()
 }
 

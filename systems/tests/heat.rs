@@ -56,7 +56,7 @@ fn strong() -> BondLaw {
 }
 
 /// Particles at `centres`, bonded as listed, with heat on and a thermal step every step of
-/// `dt` (s) in the heat-only schedule.
+/// `dt` (s), the mechanics frozen ([`FrozenMechanics`]).
 fn thermal_assembly(
     dim: Dimension,
     centres: &[DVec3],

@@ -25,6 +25,7 @@ use crate::parallel::PAIRS_PER_TASK;
 use crate::params::{Dimension, SimClock};
 use crate::particles::Particles;
 use crate::plugin::Physics;
+use crate::stages::{mechanics_running, FrozenMechanics};
 use crate::tools::{Tool, ToolContacts, ToolOrder};
 use crate::walls::WallContacts;
 use crate::{Simulation, Stage};
@@ -219,7 +220,11 @@ impl Physics for HeatPlugin {
             .rebuilt::<HeatParameters>()
             .rebuilt::<RockThermal>();
         sim.schedule.add_systems(
-            (tool_contact_heat, wall_contact_heat, thermal_step)
+            (
+                tool_contact_heat,
+                wall_contact_heat.run_if(mechanics_running),
+                thermal_step,
+            )
                 .chain()
                 .in_set(Stage::Heat),
         );
@@ -363,9 +368,12 @@ fn heat_particle(thermal: &mut Thermal, ledger: &mut HeatLedger, i: usize, q: f6
     }
 }
 
-/// Heat stage, every step: friction heat and conduction at every tool contact of the step.
+/// Heat stage, every step: friction heat and conduction at every tool contact of the step; with
+/// the mechanics frozen ([`FrozenMechanics`]) the contacts of the last step conduct and make no
+/// friction heat.
 #[allow(clippy::too_many_arguments)]
 pub fn tool_contact_heat(
+    frozen: Option<Res<FrozenMechanics>>,
     clock: Res<SimClock>,
     dim: Res<Dimension>,
     params: Res<HeatParameters>,
@@ -383,7 +391,10 @@ pub fn tool_contact_heat(
                 let node = body.nearest_surface_node(rec.touch.body_point);
                 body.contact_nodes.push(node as u32);
                 let material = particles.material[i] as usize;
-                let q = params.chi * rec.record.friction_work;
+                let q = match frozen {
+                    Some(_) => 0.0,
+                    None => params.chi * rec.record.friction_work,
+                };
                 let tool_share = match params.partition {
                     Partition::Effusivity => {
                         let (et, er) = (body.effusivity[node], rock.effusivity[material]);

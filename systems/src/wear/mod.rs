@@ -25,6 +25,7 @@ use glam::DVec3;
 use crate::heat::{HeatLedger, HeatParameters, ToolThermal};
 use crate::params::SimClock;
 use crate::plugin::Physics;
+use crate::stages::mechanics_running;
 use crate::tool_elements::ToolElements;
 use crate::tool_geometry::ToolSurface;
 use crate::tools::{Tool, ToolContacts, ToolFacets, ToolOrder};
@@ -380,9 +381,13 @@ impl Physics for WearPlugin {
             .save_component::<ElementWear>()
             .rebuilt::<WearParameters>();
         sim.schedule.add_systems((
-            accumulate_wear.in_set(Stage::Wear),
+            accumulate_wear
+                .run_if(mechanics_running)
+                .in_set(Stage::Wear),
             reshape_tools.in_set(Stage::Reshape),
-            elements::accumulate_element_wear.in_set(Stage::Wear),
+            elements::accumulate_element_wear
+                .run_if(mechanics_running)
+                .in_set(Stage::Wear),
             elements::remove_worn_elements.in_set(Stage::Reshape),
         ));
     }
