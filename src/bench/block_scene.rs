@@ -185,6 +185,7 @@ pub fn heated(mut scene: Scene, every: Option<u64>) -> Scene {
     let step = every.map_or("Auto(safety: 0.5, accuracy: 0.1)".to_owned(), |n| {
         format!("Every({n})")
     });
+    // Read from RON, so that the section's other fields take the defaults a scene file gets.
     let section = format!(
         "(rock_convection_w_per_m2_k: 10.0, tool_convection_w_per_m2_k: 10.0, thermal_step: {step}, tools: {{}})"
     );

@@ -434,7 +434,8 @@ impl TryFrom<RawShape> for ShapeSpec {
 #[serde(try_from = "RawPacking")]
 pub struct PackingSpec(pub PackingKind);
 
-#[derive(Clone, Copy, Debug, Deserialize)]
+/// A packing as a file gives it, read and written.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 enum RawPacking {
     Random {
@@ -442,7 +443,7 @@ enum RawPacking {
         r_max: Positive,
         #[serde(default)]
         seed: u64,
-        #[serde(default)]
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         solid_fraction: Option<Fraction>,
     },
     Regular {
@@ -450,35 +451,24 @@ enum RawPacking {
     },
 }
 
-/// Written as a file gives it: `solid_fraction` only when it is set.
+/// Written as a file gives it ([`RawPacking`]): `solid_fraction` only when it is set.
 impl Serialize for PackingSpec {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        #[derive(Serialize)]
-        enum Written {
-            Random {
-                r_min: f64,
-                r_max: f64,
-                seed: u64,
-                #[serde(skip_serializing_if = "Option::is_none")]
-                solid_fraction: Option<f64>,
-            },
-            Regular {
-                radius: f64,
-            },
-        }
         match self.0 {
             PackingKind::Random {
                 r_min,
                 r_max,
                 seed,
                 solid_fraction,
-            } => Written::Random {
-                r_min,
-                r_max,
+            } => RawPacking::Random {
+                r_min: Positive(r_min),
+                r_max: Positive(r_max),
                 seed,
-                solid_fraction,
+                solid_fraction: solid_fraction.map(Fraction),
             },
-            PackingKind::Regular { radius } => Written::Regular { radius },
+            PackingKind::Regular { radius } => RawPacking::Regular {
+                radius: Positive(radius),
+            },
         }
         .serialize(s)
     }
