@@ -124,7 +124,7 @@ fn results(dir: &Path) -> Vec<(String, Vec<u8>)> {
 }
 
 /// Runs a scene uninterrupted on one thread, and again on two threads killed (SIGKILL) after
-/// its first checkpoint and resumed: the outputs are the same bytes.
+/// its first checkpoint and resumed from another folder: the outputs are the same bytes.
 fn killed_and_resumed_run_ends_alike(scene: &str, settings: &[&str], steps: u64) {
     let root = tempfile::tempdir().unwrap();
     let (whole, cut): (PathBuf, PathBuf) = (root.path().join("whole"), root.path().join("cut"));
@@ -173,7 +173,16 @@ fn killed_and_resumed_run_ends_alike(scene: &str, settings: &[&str], steps: u64)
     );
     assert_eq!(killed["status"], "running");
 
-    run_ok(&["resume", cut.to_str().unwrap(), "--quiet"]);
+    // Resumed from another folder: the scene's material files are still found.
+    let resume = rockcut(&["resume", cut.to_str().unwrap(), "--quiet"])
+        .current_dir(root.path())
+        .output()
+        .unwrap();
+    assert!(
+        resume.status.success(),
+        "{scene}: resume from another folder: {}",
+        String::from_utf8_lossy(&resume.stderr)
+    );
     let resumed = summary(&cut);
     assert_eq!(resumed["completed"], true);
     assert!(resumed["resumed_from_step"].as_u64().unwrap() > 0);

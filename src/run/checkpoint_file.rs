@@ -76,7 +76,8 @@ impl FromStr for CheckpointEvery {
 /// Everything `rockcut resume` needs: the scene as run, the options, the clock and the state.
 #[derive(Serialize, Deserialize)]
 pub struct CheckpointFile {
-    /// Where the scene was read from: its material and mesh files are found relative to it.
+    /// Where the scene was read from, made absolute: its material and mesh files are found
+    /// relative to it.
     pub scene_path: PathBuf,
     /// The scene's text as run (with any `--set` applied).
     pub scene_text: String,

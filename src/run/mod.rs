@@ -440,7 +440,10 @@ impl<'a> Run<'a> {
             .checkpoint()
             .map_err(|e| AppError(format!("cannot write the checkpoint: {e}")))?;
         CheckpointFile {
-            scene_path: self.file.path.clone(),
+            // Absolute, so that `resume` finds the scene's material and mesh files from any
+            // folder.
+            scene_path: std::path::absolute(&self.file.path)
+                .unwrap_or_else(|_| self.file.path.clone()),
             scene_text: self.file.text.clone(),
             step: self.sim.clock().step,
             steps: self.steps,
