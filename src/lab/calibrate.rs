@@ -32,30 +32,14 @@ pub fn mean_radius(packing: &PackingKind) -> f64 {
     0.5 * (a + b)
 }
 
-/// E in the dimensionless form of `dim`: E/kn (2D) or E·r̄/kn (3D).
-pub fn modulus_group(dim: Dimension, young: f64, kn: f64, r: f64) -> f64 {
-    match dim {
-        Dimension::D2 => young / kn,
-        Dimension::D3 => young * r / kn,
-    }
-}
-
-/// A strength in the dimensionless form of `dim`: σ·r̄/Rn (2D) or σ·r̄²/Rn (3D).
-pub fn strength_group(dim: Dimension, strength: f64, rn: f64, r: f64) -> f64 {
-    match dim {
-        Dimension::D2 => strength * r / rn,
-        Dimension::D3 => strength * r * r / rn,
-    }
-}
-
 /// kn from E and the modulus group (inverse of [`modulus_group`], which is linear in 1/kn).
 fn kn_for(dim: Dimension, young: f64, group: f64, r: f64) -> f64 {
-    modulus_group(dim, young, 1.0, r) / group
+    dim.modulus_group(young, 1.0, r) / group
 }
 
 /// Rn from a strength and its group (inverse of [`strength_group`], linear in 1/Rn).
 fn rn_for(dim: Dimension, strength: f64, group: f64, r: f64) -> f64 {
-    strength_group(dim, strength, 1.0, r) / group
+    dim.strength_group(strength, 1.0, r) / group
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -494,7 +478,7 @@ fn elastic_rows(
         };
         let row = ElasticRow {
             kt_over_kn: q,
-            modulus_group: modulus_group(base.dimension, e, kn, r),
+            modulus_group: base.dimension.modulus_group(e, kn, r),
             poisson_ratio: nu,
         };
         report(&format!(
@@ -543,8 +527,8 @@ fn strength_rows(
         let all_failed = |s: &LabSeries| s.specimens.iter().all(|r| r.failed);
         let row = StrengthRow {
             rt_over_rn: q,
-            compressive_group: strength_group(base.dimension, c, rn, r),
-            tensile_group: strength_group(base.dimension, t, rn, r),
+            compressive_group: base.dimension.strength_group(c, rn, r),
+            tensile_group: base.dimension.strength_group(t, rn, r),
         };
         report(&format!(
             "Rt/Rn = {q:<5}  sigma_c = {:.4} MPa  sigma_t = {:.4} MPa  ratio {:.3}{}",
@@ -1294,10 +1278,7 @@ pub fn scaled(material: &RockMaterial, r_min: f64, r_max: f64) -> Result<RockMat
         )));
     }
     let s = (r_min + r_max) / (a + b);
-    let (stiffness, strength) = match material.dimension {
-        Dimension::D2 => (1.0, s),
-        Dimension::D3 => (s, s * s),
-    };
+    let (stiffness, strength) = material.dimension.size_scaling(s);
     let mut out = material.clone();
     out.micro.kn = Positive(material.micro.kn.0 * stiffness);
     out.micro.kt = NonNegative(material.micro.kt.0 * stiffness);

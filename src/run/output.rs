@@ -492,10 +492,7 @@ pub struct Fragment {
 impl Fragment {
     /// Diameter of the disc (2D) or sphere (3D) of the fragment's rock volume (m).
     pub fn equivalent_size_m(&self, dim: Dimension) -> f64 {
-        match dim {
-            Dimension::D2 => (4.0 * self.rock_volume_m3 / std::f64::consts::PI).sqrt(),
-            Dimension::D3 => (6.0 * self.rock_volume_m3 / std::f64::consts::PI).cbrt(),
-        }
+        dim.equivalent_diameter(self.rock_volume_m3)
     }
 }
 

@@ -64,13 +64,9 @@ pub fn estimate(dim: Dimension, region: &Region, packing: &PackingKind) -> Speci
             mean_particle_volume(dim, r_min, r_max),
             solid_fraction.unwrap_or_else(|| default_solid_fraction(dim)),
         ),
-        PackingKind::Regular { radius } => (
-            dim.particle_volume(radius),
-            match dim {
-                Dimension::D2 => 0.9069,
-                Dimension::D3 => 0.7405,
-            },
-        ),
+        PackingKind::Regular { radius } => {
+            (dim.particle_volume(radius), dim.densest_packing_fraction())
+        }
     };
     let particles = solid_fraction * region.volume(dim) / volume;
     SpecimenEstimate {
@@ -100,10 +96,7 @@ fn mean_particle_volume(dim: Dimension, a: f64, b: f64) -> f64 {
         return dim.particle_volume(a);
     }
     // ∫ V(r) dr / (b − a) with V ∝ r² (2D) or r³ (3D).
-    let n = match dim {
-        Dimension::D2 => 2,
-        Dimension::D3 => 3,
-    };
+    let n = dim.spatial_dims() as i32;
     let integral = (b.powi(n + 1) - a.powi(n + 1)) / f64::from(n + 1);
     dim.particle_volume(1.0) * integral / (b - a)
 }
@@ -334,13 +327,7 @@ fn check_specimens(file: &SceneFile) -> Result<(), SceneError> {
 /// The narrowest width of a region (m): in 2D over x and y only.
 fn smallest_extent(dim: Dimension, region: &Region) -> f64 {
     match *region {
-        Region::Box { min, max } => {
-            let e = max - min;
-            match dim {
-                Dimension::D2 => e.x.min(e.y),
-                Dimension::D3 => e.min_element(),
-            }
-        }
+        Region::Box { min, max } => dim.narrowest_side(max - min),
         Region::Cylinder { radius, length, .. } => (2.0 * radius).min(length),
         Region::Disc { radius, .. } => 2.0 * radius,
     }

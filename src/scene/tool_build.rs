@@ -47,17 +47,9 @@ pub fn build_tool(
         friction: spec.friction.0,
         damping_ratio: Restitution::damping_ratio(spec.restitution),
     };
-    let position = planar(dim, spec.position);
+    let position = dim.in_plane(spec.position);
     let tool = Tool::new(spec.name.clone(), law, motion, position, base_rotation);
     Ok(((tool, ToolFacets::new(surface, cell)), frame))
-}
-
-/// `v` in the scene's plane: its z dropped in 2D.
-fn planar(dim: Dimension, v: DVec3) -> DVec3 {
-    match dim {
-        Dimension::D2 => v.with_z(0.0),
-        Dimension::D3 => v,
-    }
 }
 
 /// The tool's surface in its body frame (a section in 2D, a mesh in 3D), and a disc's radius.
@@ -180,9 +172,10 @@ fn tool_motion(
         disc: false,
     };
     match spec.motion {
-        MotionSpec::Translate { velocity } => {
-            Ok((ToolMotion::translation(planar(dim, velocity)), frame(false)))
-        }
+        MotionSpec::Translate { velocity } => Ok((
+            ToolMotion::translation(dim.in_plane(velocity)),
+            frame(false),
+        )),
         MotionSpec::Rotate {
             center,
             axis,
@@ -196,8 +189,8 @@ fn tool_motion(
                 )));
             }
             let motion = ToolMotion {
-                velocity: planar(dim, swing),
-                center: planar(dim, center),
+                velocity: dim.in_plane(swing),
+                center: dim.in_plane(center),
                 axis: axis.normalize(),
                 omega,
                 free_spin_inertia: None,
@@ -216,7 +209,7 @@ fn tool_motion(
                     spec.name
                 ))
             })?;
-            let (v, d) = (planar(dim, velocity), planar(dim, toward_rock));
+            let (v, d) = (dim.in_plane(velocity), dim.in_plane(toward_rock));
             let (mut motion, frame) = rolling(spec, dim, base_rotation, r, v, d, at)?;
             motion.free_spin_inertia = free_inertia.map(|i| i.0);
             Ok((motion, frame))
@@ -257,7 +250,7 @@ fn rolling(
     let (x, y) = (v.normalize(), -d.normalize());
     let motion = ToolMotion {
         velocity: v,
-        center: planar(dim, spec.position),
+        center: dim.in_plane(spec.position),
         axis: spin.normalize(),
         omega: spin.length(),
         free_spin_inertia: None,

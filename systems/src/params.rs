@@ -5,6 +5,7 @@
 //! the paper quotes them (kn = 1.61129e10 Pa, Rn = 0.29e5 N/m).
 
 use bevy_ecs::prelude::*;
+use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 /// Discs of unit thickness in the x–y plane (2D) or spheres (3D).
@@ -45,6 +46,69 @@ impl Dimension {
         match self {
             Dimension::D2 => 2,
             Dimension::D3 => 3,
+        }
+    }
+
+    /// The solid fraction of the densest packing of equal particles: hexagonal discs, π/(2√3),
+    /// or face-centred cubic spheres, π/(3√2).
+    pub fn densest_packing_fraction(self) -> f64 {
+        match self {
+            Dimension::D2 => 0.9069,
+            Dimension::D3 => 0.7405,
+        }
+    }
+
+    /// `v` with the components this dimension lacks dropped: its z in 2D.
+    pub fn in_plane(self, v: DVec3) -> DVec3 {
+        match self {
+            Dimension::D2 => v.with_z(0.0),
+            Dimension::D3 => v,
+        }
+    }
+
+    /// The narrowest side of a box of sides `extent` (m): in 2D of x and y only.
+    pub fn narrowest_side(self, extent: DVec3) -> f64 {
+        match self {
+            Dimension::D2 => extent.x.min(extent.y),
+            Dimension::D3 => extent.min_element(),
+        }
+    }
+
+    /// The diameter of the disc (2D, per m of thickness) or the sphere (3D) of volume `volume`
+    /// (m): the inverse of [`Dimension::particle_volume`], doubled.
+    pub fn equivalent_diameter(self, volume: f64) -> f64 {
+        match self {
+            Dimension::D2 => (4.0 * volume / std::f64::consts::PI).sqrt(),
+            Dimension::D3 => (6.0 * volume / std::f64::consts::PI).cbrt(),
+        }
+    }
+
+    /// A bonded packing's elastic modulus E as the group that does not change with the
+    /// particle size r at fixed micro parameters: E/kn in 2D (kn in Pa), E·r/kn in 3D (kn in
+    /// N/m).
+    pub fn modulus_group(self, young: f64, kn: f64, r: f64) -> f64 {
+        match self {
+            Dimension::D2 => young / kn,
+            Dimension::D3 => young * r / kn,
+        }
+    }
+
+    /// A bonded packing's strength σ as the group that does not change with the particle size
+    /// r: σ·r/Rn in 2D (Rn in N/m), σ·r²/Rn in 3D (Rn in N).
+    pub fn strength_group(self, strength: f64, rn: f64, r: f64) -> f64 {
+        match self {
+            Dimension::D2 => strength * r / rn,
+            Dimension::D3 => strength * r * r / rn,
+        }
+    }
+
+    /// The factors on the stiffnesses and on the strengths that keep a material's E and σ when
+    /// every particle radius is scaled by `s`: (1, s) in 2D and (s, s²) in 3D (the groups
+    /// above held).
+    pub fn size_scaling(self, s: f64) -> (f64, f64) {
+        match self {
+            Dimension::D2 => (1.0, s),
+            Dimension::D3 => (s, s * s),
         }
     }
 }
