@@ -92,7 +92,8 @@ impl Progress {
             return;
         }
         let decile = step * 10 / self.total.max(1);
-        if decile > self.last_decile {
+        // A rate over less than a second (a resume that starts just below a tenth) is noise.
+        if decile > self.last_decile && elapsed >= 1.0 {
             self.last_decile = decile;
             let eta = self.total.saturating_sub(step) as f64 / rate.max(1e-9);
             eprintln!(
