@@ -1,5 +1,5 @@
-//! The figures of a run's `summary.json` that other commands read back (the study's table),
-//! read typed: each field is named as [`crate::run::RunSummary`] and its parts write it, so a
+//! The figures of a run's `summary.json` that other commands read back (the study's table and
+//! the report), read typed: each field is named as [`crate::run::RunSummary`] and its parts write it, so a
 //! field renamed or dropped there makes the read fail with the field's name instead of leaving
 //! a blank in the table. A figure the run could not give is `null` in the file (serde_json
 //! writes a NaN as `null` too): it reads as `None`, but the field must be there.
@@ -10,11 +10,38 @@ use serde::{Deserialize, Deserializer};
 
 use crate::error::AppError;
 
-/// What the study tabulates of one run.
+/// What the study tabulates and the report shows of one run.
 #[derive(Clone, Debug, Deserialize)]
 pub struct SummaryFigures {
+    pub scene: String,
+    pub scene_file: String,
+    pub version: String,
+    pub dimension: String,
     pub completed: bool,
+    pub particles: u64,
+    pub bonds_initial: u64,
+    pub bonds_broken: u64,
+    pub steps: u64,
+    pub threads: u64,
+    #[serde(deserialize_with = "present")]
+    pub dt_s: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub simulated_time_s: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub wall_seconds: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub particle_steps_per_s: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub cutting_work_j: Option<f64>,
     pub tools: Vec<ToolFigures>,
+    pub supports: Vec<SupportFigures>,
+    /// The scene's reference values; null without a `reference` section.
+    #[serde(deserialize_with = "present")]
+    pub reference: Option<crate::scene::Reference>,
+    pub fragments: FragmentFigures,
+    /// Null without an `energy` section.
+    #[serde(deserialize_with = "present")]
+    pub energy: Option<EnergyFigures>,
     #[serde(deserialize_with = "present")]
     pub specific_energy_j_per_m3: Option<f64>,
     /// Null without a `heat` section.
@@ -25,9 +52,61 @@ pub struct SummaryFigures {
     pub wear: Option<WearFigures>,
 }
 
+/// One tool's forces ([`crate::run::output::ToolForceSummary`]).
 #[derive(Clone, Debug, Deserialize)]
 pub struct ToolFigures {
+    pub name: String,
+    /// Null when the tool never touched the rock.
+    #[serde(deserialize_with = "present")]
+    pub engagement: Option<EngagementFigures>,
     pub components: Vec<ComponentFigures>,
+    #[serde(deserialize_with = "present")]
+    pub work_j: Option<f64>,
+}
+
+/// When and how the tool cut ([`crate::run::output::Engagement`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct EngagementFigures {
+    pub rule: RuleFigures,
+    #[serde(deserialize_with = "present")]
+    pub first_contact_s: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub transient_travel_m: Option<f64>,
+    /// Null when the run ended before the steady cut.
+    #[serde(deserialize_with = "present")]
+    pub steady_from_s: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub steady_to_s: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub steady_travel_m: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub speed_m_per_s: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub lowpass_cutoff_hz: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub mean_contacts: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub contact_fraction: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub longest_gap_m: Option<f64>,
+}
+
+/// The steady-cut rule ([`crate::run::steady_cut::SteadyRule`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct RuleFigures {
+    #[serde(deserialize_with = "present")]
+    pub lowpass_wavelength_m: Option<f64>,
+}
+
+/// One support's reaction ([`crate::scene::supports_section::SupportSummary`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct SupportFigures {
+    pub name: String,
+    pub particles: u64,
+    #[serde(deserialize_with = "present")]
+    pub peak_force_n: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub work_j: Option<f64>,
 }
 
 /// One force component of a tool ([`crate::run::output::ComponentStats`]).
@@ -51,21 +130,162 @@ pub struct SteadyFigures {
     #[serde(deserialize_with = "present")]
     pub mean_standard_error_n: Option<f64>,
     #[serde(deserialize_with = "present")]
+    pub std_n: Option<f64>,
+    #[serde(deserialize_with = "present")]
     pub p95_n: Option<f64>,
     #[serde(deserialize_with = "present")]
     pub lowpass_peak_n: Option<f64>,
+    pub chip_cycles: u64,
 }
 
+/// The thermal model's balance and temperatures ([`crate::run::heat_output::HeatSummary`]).
 #[derive(Clone, Debug, Deserialize)]
 pub struct HeatFigures {
     #[serde(deserialize_with = "present")]
     pub tool_peak_c: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub rock_peak_c: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub generated_j: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub tool_contacts_j: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub balance_error: Option<f64>,
+    pub tools: Vec<ToolHeatFigures>,
+    /// Left out of the file without `heat.horizon`.
+    #[serde(default)]
+    pub horizon: Vec<HorizonFigures>,
 }
 
+/// One tool's thermal body ([`crate::run::heat_output::ToolHeatSummary`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct ToolHeatFigures {
+    pub name: String,
+    #[serde(deserialize_with = "present")]
+    pub peak_c: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub hottest_node_m: Option<[Option<f64>; 3]>,
+}
+
+/// One tool's thermal horizon ([`crate::run::horizon_output::ToolHorizonSummary`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct HorizonFigures {
+    pub name: String,
+    #[serde(deserialize_with = "present")]
+    pub duration_s: Option<f64>,
+    /// Engaged and free seconds of the duty cycle; null when always engaged.
+    #[serde(deserialize_with = "present")]
+    pub duty_s: Option<(Option<f64>, Option<f64>)>,
+    #[serde(deserialize_with = "present")]
+    pub engaged_power_w: Option<f64>,
+    pub input_averaged_over: String,
+    #[serde(deserialize_with = "present")]
+    pub peak_c: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub peak_at_60_s_c: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub peak_at_300_s_c: Option<f64>,
+    /// Null when not steady at the end.
+    #[serde(deserialize_with = "present")]
+    pub steady_at_s: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub time_to_90_s: Option<f64>,
+    /// Null without a `wear` section.
+    #[serde(deserialize_with = "present")]
+    pub wear: Option<HotWearFigures>,
+}
+
+/// Wear at the horizon's temperature ([`crate::run::horizon_output::HotWear`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct HotWearFigures {
+    #[serde(deserialize_with = "present")]
+    pub softening_factor: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub operating_temperature_c: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub cut_temperature_c: Option<f64>,
+}
+
+/// Tool wear ([`crate::run::wear_summary::WearSummary`]).
 #[derive(Clone, Debug, Deserialize)]
 pub struct WearFigures {
     #[serde(deserialize_with = "present")]
+    pub acceleration: Option<f64>,
+    #[serde(deserialize_with = "present")]
     pub worn_volume_m3: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub max_depth_m: Option<f64>,
+    pub tools: Vec<ToolWearFigures>,
+}
+
+/// One tool's wear ([`crate::run::wear_summary::ToolWearSummary`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct ToolWearFigures {
+    pub name: String,
+    #[serde(deserialize_with = "present")]
+    pub cut_length_m: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub worn_volume_per_m_m3: Option<f64>,
+    /// A rim's radial wear; null for a pick.
+    #[serde(deserialize_with = "present")]
+    pub radial_wear_m: Option<f64>,
+    /// Null while the tool has not worn.
+    #[serde(deserialize_with = "present")]
+    pub pattern: Option<WearPatternFigures>,
+}
+
+/// Where a tool wore ([`crate::run::wear_summary::WearPattern`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct WearPatternFigures {
+    #[serde(deserialize_with = "present")]
+    pub worn_area_m2: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub visible_depth_m: Option<f64>,
+    pub centroid_m: [Option<f64>; 3],
+    #[serde(deserialize_with = "present")]
+    pub farthest_m: Option<f64>,
+}
+
+/// Detached rock ([`crate::run::output::FragmentSummary`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct FragmentFigures {
+    pub count: u64,
+    pub size_histogram: [u64; 4],
+    #[serde(deserialize_with = "present")]
+    pub detached_rock_volume_m3: Option<f64>,
+}
+
+/// The energy ledger ([`crate::scene::energy_section::EnergySummary`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct EnergyFigures {
+    pub terms: EnergyTermFigures,
+    #[serde(deserialize_with = "present")]
+    pub input_j: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub stored_change_j: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub balance_error_j: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub balance_error_relative: Option<f64>,
+}
+
+/// The dissipation channels of the ledger at its last sample (`rockcut_systems::energy::EnergyTerms`, J).
+#[derive(Clone, Debug, Deserialize)]
+pub struct EnergyTermFigures {
+    #[serde(deserialize_with = "present")]
+    pub friction_rock_rock: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub friction_rock_tool: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub friction_rock_wall: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub dashpots: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub global_damping: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub broken_bonds: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub fracture: Option<f64>,
 }
 
 /// An `Option` field that must be in the file, `null` or not: serde takes a missing `Option`
@@ -101,11 +321,21 @@ impl SummaryFigures {
 mod tests {
     use super::*;
 
-    const SUMMARY: &str = r#"{"completed": true, "specific_energy_j_per_m3": null, "heat": null,
+    const SUMMARY: &str = r#"{"scene": "cut", "scene_file": "scenes/cut.ron", "version": "0.1.0",
+        "dimension": "D2", "completed": true, "particles": 500, "bonds_initial": 1400,
+        "bonds_broken": 30, "steps": 1000, "threads": 2, "dt_s": 1e-7, "simulated_time_s": 1e-4,
+        "wall_seconds": 1.5, "particle_steps_per_s": 3.3e5, "cutting_work_j": 2.0,
+        "specific_energy_j_per_m3": null, "heat": null, "reference": null,
         "wear": {"worn_volume_m3": 2e-9, "acceleration": 10.0},
-        "tools": [{"name": "pick", "components": [{"component": "cutting", "run_mean_n": 5.0,
+        "supports": [{"name": "base", "particles": 40, "peak_force_n": 9.0, "work_j": 0.0}],
+        "tools": [{"name": "pick", "work_j": 2.0,
+            "engagement": {"rule": {"lowpass_wavelength_m": 2e-3}, "first_contact_s": 1e-5,
+                "transient_travel_m": 1e-3, "steady_from_s": null, "steady_to_s": null,
+                "steady_travel_m": null, "speed_m_per_s": null, "lowpass_cutoff_hz": null,
+                "mean_contacts": null, "contact_fraction": null, "longest_gap_m": 0.0},
+            "components": [{"component": "cutting", "run_mean_n": 5.0,
             "run_peak_n": 9.0, "steady": {"mean_n": 6.0, "mean_standard_error_n": null,
-            "p95_n": 8.0, "lowpass_peak_n": 7.5}}]}]}"#;
+            "std_n": 1.0, "p95_n": 8.0, "lowpass_peak_n": 7.5, "chip_cycles": 3}}]}]}"#;
 
     #[test]
     fn a_summary_reads_with_its_nulls_as_none() {
@@ -123,8 +353,11 @@ mod tests {
 
     #[test]
     fn a_renamed_field_fails_the_read_with_its_name() {
-        let renamed = SUMMARY.replace("\"run_mean_n\"", "\"mean_of_run_n\"");
-        let e = serde_json::from_str::<SummaryFigures>(&renamed).unwrap_err();
-        assert!(e.to_string().contains("run_mean_n"), "{e}");
+        // A figure of the study's table, one of the report's steady cut, one of its supports.
+        for field in ["run_mean_n", "steady_from_s", "peak_force_n"] {
+            let renamed = SUMMARY.replace(&format!("\"{field}\""), "\"renamed\"");
+            let e = serde_json::from_str::<SummaryFigures>(&renamed).unwrap_err();
+            assert!(e.to_string().contains(field), "{field}: {e}");
+        }
     }
 }

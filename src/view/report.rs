@@ -8,10 +8,13 @@ use std::path::{Path, PathBuf};
 
 use base64::Engine as _;
 use plotters::prelude::*;
-use serde_json::Value;
 
 use crate::error::AppError;
 use crate::files::write_atomic;
+use crate::run::summary_figures::{
+    EngagementFigures, HorizonFigures, SteadyFigures, SummaryFigures, ToolFigures, ToolWearFigures,
+};
+use crate::scene::Reference;
 use crate::view::plot::{png_of, svg_of, LinePlot, Series};
 
 const BLUE: [u8; 3] = [31, 119, 180];
@@ -37,7 +40,8 @@ pub fn write_report(run_dir: &Path, out: Option<&Path>) -> Result<PathBuf, AppEr
 /// A finished (or interrupted) run's folder.
 struct Run {
     dir: PathBuf,
-    summary: Value,
+    /// Its summary.json.
+    figures: SummaryFigures,
 }
 
 /// A CSV file's columns by header name.
@@ -117,23 +121,23 @@ fn level(label: &str, y: f64, (x0, x1): (f64, f64), color: [u8; 3]) -> Series {
 /// A tool's force components over time as the summary names them (a pick's cutting, normal and
 /// side force; a disc's normal, rolling and side force), in kN or kN/m against ms, and the steady
 /// means of the first two as level lines over the steady cut.
-fn tool_frame_lines(tool: &Value, c: &Columns) -> Vec<Series> {
+fn tool_frame_lines(tool: &ToolFigures, c: &Columns) -> Vec<Series> {
     let colors = [BLUE, RED, GREEN];
-    let components = tool["components"].as_array().cloned().unwrap_or_default();
-    let names: Vec<&str> = components
-        .iter()
-        .filter_map(|c| c["component"].as_str())
-        .collect();
-    let mut lines: Vec<Series> = names
+    let mut lines: Vec<Series> = tool
+        .components
         .iter()
         .zip(colors)
-        .map(|(name, color)| series(name, c.points("t", name, (1e3, 1e-3)), color))
+        .map(|(component, color)| {
+            let name = &component.component;
+            series(name, c.points("t", name, (1e3, 1e-3)), color)
+        })
         .collect();
-    let at = |k: &str| tool["engagement"][k].as_f64();
-    if let (Some(from), Some(to)) = (at("steady_from_s"), at("steady_to_s")) {
-        for ((component, name), color) in components.iter().zip(&names).zip(colors).take(2) {
-            if let Some(mean) = component["steady"]["mean_n"].as_f64() {
-                let label = format!("steady mean {name}");
+    let engagement = tool.engagement.as_ref();
+    let window = engagement.and_then(|e| Some((e.steady_from_s?, e.steady_to_s?)));
+    if let Some((from, to)) = window {
+        for (component, color) in tool.components.iter().zip(colors).take(2) {
+            if let Some(mean) = component.steady.as_ref().and_then(|s| s.mean_n) {
+                let label = format!("steady mean {}", component.component);
                 lines.push(level(&label, mean * 1e-3, (from * 1e3, to * 1e3), color));
             }
         }
@@ -147,17 +151,16 @@ fn time_span(points: &[(f64, f64)]) -> (f64, f64) {
 }
 
 /// Where the table's steady cut lies, and how the low-passed peak was filtered.
-fn steady_caption(engagement: &Value) -> String {
-    let get = |k: &str| engagement[k].as_f64().unwrap_or(f64::NAN);
-    if engagement.is_null() {
+fn steady_caption(engagement: Option<&EngagementFigures>) -> String {
+    let Some(e) = engagement else {
         return "<p>The tool never touched the rock.</p>\n".into();
-    }
+    };
     let start = format!(
         "first contact at {}; start-up transient over {} of travel",
-        num(get("first_contact_s") * 1e3, "ms"),
-        num(get("transient_travel_m") * 1e3, "mm"),
+        num(or_nan(e.first_contact_s) * 1e3, "ms"),
+        num(or_nan(e.transient_travel_m) * 1e3, "mm"),
     );
-    if engagement["steady_from_s"].is_null() {
+    if e.steady_from_s.is_none() {
         return format!(
             "<p>{start}. <b>No steady cut</b>: the run ends before the tool is fully engaged \
              and settled; run it longer.</p>\n"
@@ -168,33 +171,25 @@ fn steady_caption(engagement: &Value) -> String {
          average, touching rock in {} % of the samples, longest stretch in air {}); low-passed \
          at {} (speed / {}). Each steady mean is followed by its standard error, the force's \
          correlation over chip cycles allowed for. Rule: docs/validation.md.</p>\n",
-        num(get("steady_from_s") * 1e3, "ms"),
-        num(get("steady_to_s") * 1e3, "ms"),
-        num(get("steady_travel_m") * 1e3, "mm"),
-        num(get("speed_m_per_s"), "m/s"),
-        num(get("mean_contacts"), ""),
-        num(get("contact_fraction") * 100.0, ""),
-        num(get("longest_gap_m") * 1e3, "mm"),
-        num(get("lowpass_cutoff_hz"), "Hz"),
-        num(
-            engagement["rule"]["lowpass_wavelength_m"]
-                .as_f64()
-                .unwrap_or(f64::NAN)
-                * 1e3,
-            "mm"
-        ),
+        num(or_nan(e.steady_from_s) * 1e3, "ms"),
+        num(or_nan(e.steady_to_s) * 1e3, "ms"),
+        num(or_nan(e.steady_travel_m) * 1e3, "mm"),
+        num(or_nan(e.speed_m_per_s), "m/s"),
+        num(or_nan(e.mean_contacts), ""),
+        num(or_nan(e.contact_fraction) * 100.0, ""),
+        num(or_nan(e.longest_gap_m) * 1e3, "mm"),
+        num(or_nan(e.lowpass_cutoff_hz), "Hz"),
+        num(or_nan(e.rule.lowpass_wavelength_m) * 1e3, "mm"),
     );
-    caption + &intermittency_warning(engagement)
+    caption + &intermittency_warning(e)
 }
 
 /// A warning where the tool spent most of the steady cut in air: its mean is then that of a few
 /// chip events.
-fn intermittency_warning(engagement: &Value) -> String {
-    let fraction = engagement["contact_fraction"].as_f64().unwrap_or(1.0);
-    let gap = engagement["longest_gap_m"].as_f64().unwrap_or(0.0);
-    let travel = engagement["steady_travel_m"]
-        .as_f64()
-        .unwrap_or(f64::INFINITY);
+fn intermittency_warning(e: &EngagementFigures) -> String {
+    let fraction = e.contact_fraction.unwrap_or(1.0);
+    let gap = e.longest_gap_m.unwrap_or(0.0);
+    let travel = e.steady_travel_m.unwrap_or(f64::INFINITY);
     if fraction >= 0.5 && gap <= 0.25 * travel {
         return String::new();
     }
@@ -206,6 +201,11 @@ fn intermittency_warning(engagement: &Value) -> String {
         num(fraction * 100.0, ""),
         num(gap * 1e3, "mm")
     )
+}
+
+/// A figure the run could not give (null in the summary) as NaN, which [`num`] shows as "–".
+fn or_nan(figure: Option<f64>) -> f64 {
+    figure.unwrap_or(f64::NAN)
 }
 
 /// A steady mean with its standard error, when it is known.
@@ -283,48 +283,42 @@ impl Run {
                 dir.display()
             ))
         })?;
-        let summary = serde_json::from_str(&text)
-            .map_err(|e| AppError(format!("{}: not a run summary: {e}", path.display())))?;
+        let figures = serde_json::from_str(&text).map_err(|e: serde_json::Error| {
+            let why = match e.classify() {
+                serde_json::error::Category::Data => {
+                    "; was it written by another version of rockcut? Run it again"
+                }
+                _ => "",
+            };
+            AppError(format!("{}: not a run summary: {e}{why}", path.display()))
+        })?;
         Ok(Self {
             dir: dir.to_owned(),
-            summary,
+            figures,
         })
     }
 
-    fn f(&self, pointer: &str) -> f64 {
-        self.summary
-            .pointer(pointer)
-            .and_then(Value::as_f64)
-            .unwrap_or(f64::NAN)
-    }
-
-    fn reference(&self, key: &str) -> Option<f64> {
-        self.summary["reference"][key].as_f64()
-    }
-
-    fn tools(&self) -> Vec<Value> {
-        self.summary["tools"]
-            .as_array()
-            .cloned()
-            .unwrap_or_default()
+    /// One of the reference's values, by its field.
+    fn reference(&self, value: impl Fn(&Reference) -> Option<f64>) -> Option<f64> {
+        self.figures.reference.as_ref().and_then(value)
     }
 
     fn html(&self) -> String {
-        let s = &self.summary;
-        let name = s["scene"].as_str().unwrap_or("run");
+        let s = &self.figures;
+        let name = &s.scene;
         let mut body = format!("<h1>rockcut run: {}</h1>\n", escape(name));
-        if s["completed"] != Value::Bool(true) {
+        if !s.completed {
             body.push_str("<p class=\"warn\">This run was interrupted: the figures cover the steps done.</p>\n");
         }
-        if let Some(source) = s["reference"]["source"].as_str() {
-            let note = match s["reference"]["note"].as_str() {
+        if let Some(reference) = &s.reference {
+            let note = match &reference.note {
                 Some(note) => format!(". {}", escape(note)),
                 None => String::new(),
             };
             let _ = writeln!(
                 body,
                 "<p>Reference values (dashed grey in the plots): {}{note}</p>",
-                escape(source)
+                escape(&reference.source)
             );
         }
         body.push_str(&self.facts());
@@ -344,40 +338,36 @@ impl Run {
     }
 
     fn facts(&self) -> String {
-        let s = &self.summary;
-        let text = |k: &str| escape(s[k].as_str().unwrap_or("–"));
+        let s = &self.figures;
+        let count = |n: u64| num(n as f64, "");
         let rows = vec![
-            ("scene file".into(), text("scene_file")),
-            ("rockcut version".into(), text("version")),
-            ("dimension".into(), text("dimension")),
-            ("particles".into(), num(self.f("/particles"), "")),
+            ("scene file".into(), escape(&s.scene_file)),
+            ("rockcut version".into(), escape(&s.version)),
+            ("dimension".into(), escape(&s.dimension)),
+            ("particles".into(), count(s.particles)),
             (
                 "bonds (broken of initial)".into(),
-                format!(
-                    "{} of {}",
-                    num(self.f("/bonds_broken"), ""),
-                    num(self.f("/bonds_initial"), "")
-                ),
+                format!("{} of {}", count(s.bonds_broken), count(s.bonds_initial)),
             ),
-            ("steps".into(), num(self.f("/steps"), "")),
-            ("time step Δt".into(), num(self.f("/dt_s"), "s")),
+            ("steps".into(), count(s.steps)),
+            ("time step Δt".into(), num(or_nan(s.dt_s), "s")),
             (
                 "simulated time".into(),
-                num(self.f("/simulated_time_s") * 1e3, "ms"),
+                num(or_nan(s.simulated_time_s) * 1e3, "ms"),
             ),
-            ("wall time".into(), num(self.f("/wall_seconds"), "s")),
+            ("wall time".into(), num(or_nan(s.wall_seconds), "s")),
             (
                 "particle-steps per second".into(),
                 format!(
                     "{} on {} threads",
-                    num(self.f("/particle_steps_per_s"), ""),
-                    num(self.f("/threads"), "")
+                    num(or_nan(s.particle_steps_per_s), ""),
+                    count(s.threads)
                 ),
             ),
-            ("cutting work".into(), num(self.f("/cutting_work_j"), "J")),
+            ("cutting work".into(), num(or_nan(s.cutting_work_j), "J")),
             (
                 "specific energy (work per detached rock volume)".into(),
-                num(self.f("/specific_energy_j_per_m3") / 1e6, "MJ/m³"),
+                num(or_nan(s.specific_energy_j_per_m3) / 1e6, "MJ/m³"),
             ),
         ];
         format!("<h2>Run</h2>\n{}", table(&rows))
@@ -385,13 +375,13 @@ impl Run {
 
     /// 2D forces are per metre of thickness.
     fn per_metre(&self) -> bool {
-        self.summary["dimension"] == "D2"
+        self.figures.dimension == "D2"
     }
 
     /// A reference force on the scale of the run's forces: N in 3D; in 2D N/m, the force
     /// spread over the reference width (none without one).
     fn on_run_scale(&self, reference_n: f64) -> Option<f64> {
-        match (self.per_metre(), self.reference("width_m")) {
+        match (self.per_metre(), self.reference(|r| r.width_m)) {
             (false, _) => Some(reference_n),
             (true, Some(w)) if w > 0.0 => Some(reference_n / w),
             (true, _) => None,
@@ -401,17 +391,17 @@ impl Run {
     fn forces(&self) -> String {
         let mut html = String::from("<h2>Tool forces</h2>\n");
         let refs = [
-            ("cutting", self.reference("cutting_force_n")),
-            ("normal", self.reference("normal_force_n")),
-            ("side", self.reference("side_force_n")),
+            ("cutting", self.reference(|r| r.cutting_force_n)),
+            ("normal", self.reference(|r| r.normal_force_n)),
+            ("side", self.reference(|r| r.side_force_n)),
         ];
         let unit = if self.per_metre() { "kN/m" } else { "kN" };
-        for tool in self.tools() {
-            let name = tool["name"].as_str().unwrap_or("tool");
-            html.push_str(&self.force_table(&tool, &refs));
+        for tool in &self.figures.tools {
+            let name = &tool.name;
+            html.push_str(&self.force_table(tool, &refs));
             if let Some(c) = Columns::read(&self.dir.join(format!("forces_{name}_tool_frame.csv")))
             {
-                let mut lines = tool_frame_lines(&tool, &c);
+                let mut lines = tool_frame_lines(tool, &c);
                 let span = lines.first().map_or((0.0, 0.0), |l| time_span(&l.points));
                 for (component, value) in refs {
                     if let Some(v) = value.and_then(|v| self.on_run_scale(v)) {
@@ -439,7 +429,7 @@ impl Run {
                     series("Fx", c.points("t", "fx", (1e3, 1e-3)), BLUE),
                     series("Fy", c.points("t", "fy", (1e3, 1e-3)), RED),
                 ];
-                if self.summary["dimension"] == "D3" {
+                if !self.per_metre() {
                     lines.push(series("Fz", c.points("t", "fz", (1e3, 1e-3)), GREEN));
                 }
                 let plot = LinePlot {
@@ -459,25 +449,27 @@ impl Run {
 
     /// Each support's reaction on the rock over the run; empty without supports.
     fn supports(&self) -> String {
-        let list = self.summary["supports"]
-            .as_array()
-            .cloned()
-            .unwrap_or_default();
+        let list = &self.figures.supports;
         if list.is_empty() {
             return String::new();
         }
         let unit = if self.per_metre() { "kN/m" } else { "kN" };
         let mut html = String::from("<h2>Supports</h2>\n");
         for support in list {
-            let name = support["name"].as_str().unwrap_or("support");
-            let get = |k: &str| support[k].as_f64().unwrap_or(f64::NAN);
+            let name = &support.name;
             html.push_str(&table(&[
-                (format!("{name}: held particles"), num(get("particles"), "")),
+                (
+                    format!("{name}: held particles"),
+                    num(support.particles as f64, ""),
+                ),
                 (
                     format!("{name}: peak reaction"),
-                    num(get("peak_force_n") * 1e-3, unit),
+                    num(or_nan(support.peak_force_n) * 1e-3, unit),
                 ),
-                (format!("{name}: work on the rock"), num(get("work_j"), "J")),
+                (
+                    format!("{name}: work on the rock"),
+                    num(or_nan(support.work_j), "J"),
+                ),
             ]));
             let Some(c) = Columns::read(&self.dir.join(format!("forces_{name}.csv"))) else {
                 continue;
@@ -486,7 +478,7 @@ impl Run {
                 series("Rx", c.points("t", "fx", (1e3, 1e-3)), BLUE),
                 series("Ry", c.points("t", "fy", (1e3, 1e-3)), RED),
             ];
-            if self.summary["dimension"] == "D3" {
+            if !self.per_metre() {
                 lines.push(series("Rz", c.points("t", "fz", (1e3, 1e-3)), GREEN));
             }
             let plot = LinePlot {
@@ -500,79 +492,79 @@ impl Run {
         html
     }
 
-    fn force_table(&self, tool: &Value, refs: &[(&str, Option<f64>)]) -> String {
+    fn force_table(&self, tool: &ToolFigures, refs: &[(&str, Option<f64>)]) -> String {
         let unit = if self.per_metre() { "N/m" } else { "N" };
-        let width = self.reference("width_m").filter(|_| self.per_metre());
+        let width = self.reference(|r| r.width_m).filter(|_| self.per_metre());
         let over_width = width.map_or(String::new(), |w| {
             format!("<th>steady mean × {}</th>", num(w * 1e3, "mm"))
         });
         let mut html = format!(
             "<table><tr><th>tool {}</th><th>steady mean</th><th>std</th><th>95th percentile</th><th>low-passed peak</th><th>chip cycles (length)</th><th>peak of the run</th>{over_width}<th>reference</th></tr>\n",
-            escape(tool["name"].as_str().unwrap_or("tool"))
+            escape(&tool.name)
         );
-        let steady_travel = tool
-            .pointer("/engagement/steady_travel_m")
-            .and_then(Value::as_f64);
-        for c in tool["components"].as_array().into_iter().flatten() {
-            let component = c["component"].as_str().unwrap_or("");
-            let get = |k: &str| c.pointer(k).and_then(Value::as_f64).unwrap_or(f64::NAN);
+        let steady_travel = tool.engagement.as_ref().and_then(|e| e.steady_travel_m);
+        for c in &tool.components {
+            let component = c.component.as_str();
+            let steady = |value: fn(&SteadyFigures) -> Option<f64>| {
+                or_nan(c.steady.as_ref().and_then(value))
+            };
             let reference = refs
                 .iter()
                 .find(|(n, _)| *n == component)
                 .and_then(|(_, v)| *v)
                 .map_or("–".into(), |v| num(v, "N"));
+            let mean = steady(|s| s.mean_n);
             let times_width = width.map_or(String::new(), |w| {
-                format!("<td>{}</td>", num(get("/steady/mean_n") * w, "N"))
+                format!("<td>{}</td>", num(mean * w, "N"))
             });
+            let cycles = steady(|s| Some(s.chip_cycles as f64));
             let _ = writeln!(
                 html,
                 "<tr><th>{component}</th><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>{times_width}<td>{reference}</td></tr>",
-                mean_with_error(get("/steady/mean_n"), get("/steady/mean_standard_error_n"), unit),
-                num(get("/steady/std_n"), unit),
-                num(get("/steady/p95_n"), unit),
-                num(get("/steady/lowpass_peak_n"), unit),
-                chip_cycles(get("/steady/chip_cycles"), steady_travel),
-                num(get("/run_peak_n"), unit)
+                mean_with_error(mean, steady(|s| s.mean_standard_error_n), unit),
+                num(steady(|s| s.std_n), unit),
+                num(steady(|s| s.p95_n), unit),
+                num(steady(|s| s.lowpass_peak_n), unit),
+                chip_cycles(cycles, steady_travel),
+                num(or_nan(c.run_peak_n), unit)
             );
         }
         let work_unit = if self.per_metre() { "J/m" } else { "J" };
         let _ = writeln!(
             html,
             "<tr><th>work</th><td colspan=\"8\">{}</td></tr></table>",
-            num(tool["work_j"].as_f64().unwrap_or(f64::NAN), work_unit)
+            num(or_nan(tool.work_j), work_unit)
         );
-        html.push_str(&steady_caption(&tool["engagement"]));
+        html.push_str(&steady_caption(tool.engagement.as_ref()));
         html
     }
 
     fn temperatures(&self) -> String {
-        if self.summary["heat"].is_null() {
+        let Some(heat) = &self.figures.heat else {
             return String::new();
-        }
+        };
         let mut html = String::from("<h2>Temperatures</h2>\n");
-        let band = self.summary["reference"]["tool_peak_c"]
-            .as_array()
-            .and_then(|a| Some((a.first()?.as_f64()?, a.get(1)?.as_f64()?)));
+        let band = self.figures.reference.as_ref().and_then(|r| r.tool_peak_c);
         let mut rows = vec![
             (
                 "peak tool temperature".into(),
-                num(self.f("/heat/tool_peak_c"), "°C"),
+                num(or_nan(heat.tool_peak_c), "°C"),
             ),
             (
                 "peak rock temperature".into(),
-                num(self.f("/heat/rock_peak_c"), "°C"),
+                num(or_nan(heat.rock_peak_c), "°C"),
             ),
             (
                 "friction heat generated".into(),
-                num(self.f("/heat/generated_j"), "J"),
+                num(or_nan(heat.generated_j), "J"),
             ),
             (
                 "of it into the tools".into(),
-                num(self.f("/heat/tool_contacts_j"), "J"),
+                num(or_nan(heat.tool_contacts_j), "J"),
             ),
             (
                 "energy balance error".into(),
-                num(self.f("/heat/balance_error"), ""),
+                num(or_nan(heat.balance_error), ""),
             ),
         ];
         if let Some((lo, hi)) = band {
@@ -581,87 +573,74 @@ impl Run {
                 format!("{lo}–{hi} °C"),
             ));
         }
-        for t in self.summary["heat"]["tools"]
-            .as_array()
-            .into_iter()
-            .flatten()
-        {
-            let at = t["hottest_node_m"].as_array().map_or(String::new(), |p| {
-                let mm: Vec<String> = p
-                    .iter()
-                    .map(|v| format!("{:.1}", v.as_f64().unwrap_or(f64::NAN) * 1e3))
-                    .collect();
+        for t in &heat.tools {
+            let at = t.hottest_node_m.map_or(String::new(), |p| {
+                let mm = p.map(|v| format!("{:.1}", or_nan(v) * 1e3));
                 format!(" at ({}) mm, body frame", mm.join(", "))
             });
             rows.push((
-                format!("tool {} hottest node", t["name"].as_str().unwrap_or("")),
-                format!(
-                    "{}{at}",
-                    num(t["peak_c"].as_f64().unwrap_or(f64::NAN), "°C")
-                ),
+                format!("tool {} hottest node", t.name),
+                format!("{}{at}", num(or_nan(t.peak_c), "°C")),
             ));
         }
         html.push_str(&table(&rows));
         html.push_str(&self.temperature_plots(band));
-        html.push_str(&self.horizons(band));
+        html.push_str(&self.horizons(&heat.horizon, band));
         html
     }
 
     /// Each tool's thermal horizon (`heat.horizon`): its operating temperature after minutes of
     /// cutting beside the reference band, and the wear rate at it.
-    fn horizons(&self, band: Option<(f64, f64)>) -> String {
+    fn horizons(&self, horizons: &[HorizonFigures], band: Option<(f64, f64)>) -> String {
         let mut html = String::new();
-        for h in self.summary["heat"]["horizon"]
-            .as_array()
-            .into_iter()
-            .flatten()
-        {
-            let name = h["name"].as_str().unwrap_or("tool");
-            let f = |key: &str| h[key].as_f64().unwrap_or(f64::NAN);
-            let duty = h["duty_s"].as_array().map_or("always engaged".into(), |d| {
-                let on = d.first().and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
-                let off = d.get(1).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
-                format!("{on:.3} s engaged, {off:.3} s free")
+        for h in horizons {
+            let name = h.name.as_str();
+            let duty = h.duty_s.map_or("always engaged".into(), |(on, off)| {
+                format!("{:.3} s engaged, {:.3} s free", or_nan(on), or_nan(off))
             });
-            let steady = match h["steady_at_s"].as_f64() {
+            let steady = match h.steady_at_s {
                 Some(t) => format!(
                     "steady after {t:.0} s (90 % after {:.0} s)",
-                    f("time_to_90_s")
+                    or_nan(h.time_to_90_s)
                 ),
                 None => "not steady at the end".into(),
             };
             let mut rows = vec![
-                ("duration of cutting".into(), num(f("duration_s"), "s")),
+                ("duration of cutting".into(), num(or_nan(h.duration_s), "s")),
                 ("duty".into(), duty),
                 (
                     "heat input while engaged".into(),
                     format!(
                         "{} (the mean over the {})",
                         num(
-                            f("engaged_power_w"),
+                            or_nan(h.engaged_power_w),
                             if self.per_metre() { "W/m" } else { "W" }
                         ),
-                        h["input_averaged_over"].as_str().unwrap_or("cut")
+                        h.input_averaged_over
                     ),
                 ),
-                ("peak after 60 s".into(), num(f("peak_at_60_s_c"), "°C")),
-                ("peak after 300 s".into(), num(f("peak_at_300_s_c"), "°C")),
-                ("peak of the last cycle".into(), num(f("peak_c"), "°C")),
+                (
+                    "peak after 60 s".into(),
+                    num(or_nan(h.peak_at_60_s_c), "°C"),
+                ),
+                (
+                    "peak after 300 s".into(),
+                    num(or_nan(h.peak_at_300_s_c), "°C"),
+                ),
+                ("peak of the last cycle".into(), num(or_nan(h.peak_c), "°C")),
                 ("state".into(), steady),
             ];
             if let Some((lo, hi)) = band {
                 rows.push(("reference".into(), format!("{lo}–{hi} °C")));
             }
-            let wear = &h["wear"];
-            if !wear.is_null() {
-                let w = |key: &str| wear[key].as_f64().unwrap_or(f64::NAN);
+            if let Some(w) = &h.wear {
                 rows.push((
                     "wear at the operating temperature".into(),
                     format!(
                         "×{:.3} of the cut's rate ({:.0} °C against {:.0} °C at the worn surface)",
-                        w("softening_factor"),
-                        w("operating_temperature_c"),
-                        w("cut_temperature_c")
+                        or_nan(w.softening_factor),
+                        or_nan(w.operating_temperature_c),
+                        or_nan(w.cut_temperature_c)
                     ),
                 ));
             }
@@ -699,8 +678,8 @@ impl Run {
     /// Each tool's temperature history, beside the reference band `band` (°C) where there is one.
     fn temperature_plots(&self, band: Option<(f64, f64)>) -> String {
         let mut html = String::new();
-        for tool in self.tools() {
-            let name = tool["name"].as_str().unwrap_or("tool");
+        for tool in &self.figures.tools {
+            let name = tool.name.as_str();
             let Some(c) = Columns::read(&self.dir.join(format!("temperature_{name}.csv"))) else {
                 continue;
             };
@@ -733,9 +712,9 @@ impl Run {
     }
 
     fn wear(&self) -> String {
-        if self.summary["wear"].is_null() {
+        let Some(wear) = &self.figures.wear else {
             return String::new();
-        }
+        };
         let mut html = String::from("<h2>Wear</h2>\n");
         // 2D volumes are per metre of thickness: areas of the section.
         let (scale, worn, unit) = if self.per_metre() {
@@ -746,20 +725,19 @@ impl Run {
         html.push_str(&table(&[
             (
                 "wear acceleration".into(),
-                num(self.f("/wear/acceleration"), "×"),
+                num(or_nan(wear.acceleration), "×"),
             ),
-            (
-                worn.into(),
-                num(self.f("/wear/worn_volume_m3") * scale, unit),
-            ),
+            (worn.into(), num(or_nan(wear.worn_volume_m3) * scale, unit)),
             (
                 "deepest wear".into(),
-                num(self.f("/wear/max_depth_m") * 1e3, "mm"),
+                num(or_nan(wear.max_depth_m) * 1e3, "mm"),
             ),
         ]));
-        for tool in self.tools() {
-            let name = tool["name"].as_str().unwrap_or("tool");
-            html.push_str(&self.wear_figures(name));
+        for tool in &self.figures.tools {
+            let name = tool.name.as_str();
+            if let Some(worn) = wear.tools.iter().find(|t| t.name == name) {
+                html.push_str(&self.wear_figures(worn));
+            }
             if let Some(c) = Columns::read(&self.dir.join(format!("wear_{name}.csv"))) {
                 let plot = LinePlot {
                     title: format!("tool {name}: wear"),
@@ -795,43 +773,41 @@ impl Run {
 
     /// One tool's wear per metre of cut, its radial wear and where its wear lies, beside the
     /// reference's figures.
-    fn wear_figures(&self, name: &str) -> String {
-        let Some(tool) = self.summary["wear"]["tools"]
-            .as_array()
-            .and_then(|t| t.iter().find(|t| t["name"] == name))
-        else {
-            return String::new();
-        };
-        let get = |key: &str| tool[key].as_f64();
-        let reference = &self.summary["reference"];
+    fn wear_figures(&self, tool: &ToolWearFigures) -> String {
+        let name = &tool.name;
+        let reference = self.figures.reference.as_ref();
         let mut rows = Vec::new();
-        if let Some(l) = get("cut_length_m") {
+        if let Some(l) = tool.cut_length_m {
             rows.push((
                 format!("tool {name}: length of cut since the first wear"),
                 num(l * 1e3, "mm"),
             ));
         }
-        if let Some(rate) = get("worn_volume_per_m_m3") {
+        if let Some(rate) = tool.worn_volume_per_m_m3 {
             let unit = if self.per_metre() { "mm²/m" } else { "mm³/m" };
             let mut value = num(rate * 1e9, unit);
-            if let Some(range) = reference["worn_volume_per_m_m3"].as_array() {
-                let [lo, hi] = [0, 1].map(|k| range[k].as_f64().unwrap_or(f64::NAN) * 1e9);
-                let _ = write!(value, " (reference {}–{})", num(lo, ""), num(hi, unit));
+            if let Some((lo, hi)) = reference.and_then(|r| r.worn_volume_per_m_m3) {
+                let _ = write!(
+                    value,
+                    " (reference {}–{})",
+                    num(lo * 1e9, ""),
+                    num(hi * 1e9, unit)
+                );
             }
             rows.push((
                 format!("tool {name}: worn per metre of cut, real time"),
                 value,
             ));
         }
-        if let Some(r) = get("radial_wear_m") {
+        if let Some(r) = tool.radial_wear_m {
             rows.push((
                 format!("tool {name}: radial wear (accelerated)"),
                 num(r * 1e3, "mm"),
             ));
         }
-        let pattern = &tool["pattern"];
-        if let Some(area) = pattern["worn_area_m2"].as_f64() {
-            let visible = pattern["visible_depth_m"].as_f64().unwrap_or(f64::NAN) * 1e3;
+        let pattern = tool.pattern.as_ref();
+        if let Some((area, p)) = pattern.and_then(|p| Some((p.worn_area_m2?, p))) {
+            let visible = or_nan(p.visible_depth_m) * 1e3;
             rows.push((
                 format!(
                     "tool {name}: worn area (deeper than {})",
@@ -839,26 +815,21 @@ impl Run {
                 ),
                 num(area * 1e6, if self.per_metre() { "mm" } else { "mm²" }),
             ));
-        }
-        // Where a pick wears: from its apex, the body origin (a rim's wear goes round it).
-        if pattern["worn_area_m2"].is_f64() && get("radial_wear_m").is_none() {
-            let c: Vec<f64> = (0..3)
-                .map(|k| pattern["centroid_m"][k].as_f64().unwrap_or(f64::NAN) * 1e3)
-                .collect();
-            rows.push((
-                format!("tool {name}: centroid of the wear (body frame: x cutting direction, y away from the rock)"),
-                format!("({}, {}, {}) mm", num(c[0], ""), num(c[1], ""), num(c[2], "")),
-            ));
-            rows.push((
-                format!("tool {name}: the wear reaches from the body origin (a pick's apex)"),
-                num(
-                    pattern["farthest_m"].as_f64().unwrap_or(f64::NAN) * 1e3,
-                    "mm",
-                ),
-            ));
+            // Where a pick wears: from its apex, the body origin (a rim's wear goes round it).
+            if tool.radial_wear_m.is_none() {
+                let c = p.centroid_m.map(|v| or_nan(v) * 1e3);
+                rows.push((
+                    format!("tool {name}: centroid of the wear (body frame: x cutting direction, y away from the rock)"),
+                    format!("({}, {}, {}) mm", num(c[0], ""), num(c[1], ""), num(c[2], "")),
+                ));
+                rows.push((
+                    format!("tool {name}: the wear reaches from the body origin (a pick's apex)"),
+                    num(or_nan(p.farthest_m) * 1e3, "mm"),
+                ));
+            }
         }
         let mut html = table(&rows);
-        if let Some(text) = reference["wear_pattern"].as_str() {
+        if let Some(text) = reference.and_then(|r| r.wear_pattern.as_deref()) {
             let _ = writeln!(html, "<p>Reference wear pattern: {}</p>", escape(text));
         }
         html
@@ -866,20 +837,17 @@ impl Run {
 
     fn fragments(&self) -> String {
         let mut html = String::from("<h2>Fragments</h2>\n");
-        let hist = &self.summary["fragments"]["size_histogram"];
-        let count = |k: usize| num(hist[k].as_f64().unwrap_or(f64::NAN), "");
+        let fragments = &self.figures.fragments;
+        let count = |k: usize| num(fragments.size_histogram[k] as f64, "");
         html.push_str(&table(&[
-            (
-                "detached fragments".into(),
-                num(self.f("/fragments/count"), ""),
-            ),
+            ("detached fragments".into(), num(fragments.count as f64, "")),
             (
                 "of 1 / 2–9 / 10–99 / ≥ 100 particles".into(),
                 format!("{} / {} / {} / {}", count(0), count(1), count(2), count(3)),
             ),
             (
                 "detached rock volume".into(),
-                num(self.f("/fragments/detached_rock_volume_m3") * 1e6, "cm³"),
+                num(or_nan(fragments.detached_rock_volume_m3) * 1e6, "cm³"),
             ),
         ]));
         let Some(c) = Columns::read(&self.dir.join("fragments.csv")) else {
@@ -918,12 +886,14 @@ impl Run {
     /// sum of the channels below it, the top one the stored change plus everything
     /// dissipated), beside the input; a table of the shares. Empty without a ledger.
     fn energy(&self) -> String {
-        let e = &self.summary["energy"];
-        let Some(c) = Columns::read(&self.dir.join("energy.csv")).filter(|_| !e.is_null()) else {
+        let Some(e) = &self.figures.energy else {
+            return String::new();
+        };
+        let Some(c) = Columns::read(&self.dir.join("energy.csv")) else {
             return String::new();
         };
         let mut html = String::from("<h2>Energy</h2>\n");
-        let input = e["input_j"].as_f64().unwrap_or(f64::NAN);
+        let input = or_nan(e.input_j);
         let share = |j: f64| {
             if input > 0.0 {
                 format!("{} ({:.1} %)", num(j, "J"), 100.0 * j / input)
@@ -931,41 +901,58 @@ impl Run {
                 num(j, "J")
             }
         };
-        let term = |k: &str| e["terms"][k].as_f64().unwrap_or(f64::NAN);
-        let channels: [(&str, &str, [u8; 3]); 8] = [
-            ("friction rock–rock", "friction_rock_rock", BLUE),
-            ("friction rock–tool", "friction_rock_tool", ORANGE),
-            ("friction rock–wall", "friction_rock_wall", GREEN),
-            ("dashpots", "dashpots", PURPLE),
-            ("global damping", "global_damping", RED),
-            ("broken bonds", "broken_bonds", GREY),
-            ("fracture (softening bonds)", "fracture", BROWN),
-            ("stored (change)", "stored_change", [0, 0, 0]),
+        let t = &e.terms;
+        // Each channel: its label, its column in energy.csv, its colour and the summary's figure.
+        let channels: [(&str, &str, [u8; 3], Option<f64>); 8] = [
+            (
+                "friction rock–rock",
+                "friction_rock_rock",
+                BLUE,
+                t.friction_rock_rock,
+            ),
+            (
+                "friction rock–tool",
+                "friction_rock_tool",
+                ORANGE,
+                t.friction_rock_tool,
+            ),
+            (
+                "friction rock–wall",
+                "friction_rock_wall",
+                GREEN,
+                t.friction_rock_wall,
+            ),
+            ("dashpots", "dashpots", PURPLE, t.dashpots),
+            ("global damping", "global_damping", RED, t.global_damping),
+            ("broken bonds", "broken_bonds", GREY, t.broken_bonds),
+            ("fracture (softening bonds)", "fracture", BROWN, t.fracture),
+            (
+                "stored (change)",
+                "stored_change",
+                [0, 0, 0],
+                e.stored_change_j,
+            ),
         ];
         let mut rows: Vec<(String, String)> = vec![(
             "input (tools, walls, supports, gravity)".into(),
             num(input, "J"),
         )];
-        for (label, key, _) in &channels[..7] {
-            rows.push(((*label).into(), share(term(key))));
+        for (label, _, _, figure) in &channels {
+            rows.push(((*label).into(), share(or_nan(*figure))));
         }
-        rows.push((
-            "stored (change)".into(),
-            share(e["stored_change_j"].as_f64().unwrap_or(f64::NAN)),
-        ));
         rows.push((
             "balance error".into(),
             format!(
                 "{} ({:.2e} of the work)",
-                num(e["balance_error_j"].as_f64().unwrap_or(f64::NAN), "J"),
-                e["balance_error_relative"].as_f64().unwrap_or(f64::NAN)
+                num(or_nan(e.balance_error_j), "J"),
+                or_nan(e.balance_error_relative)
             ),
         ));
         html.push_str(&table(&rows));
         let t = c.column("t").unwrap_or_default();
         let mut stack = vec![0.0; t.len()];
         let mut lines = Vec::new();
-        for (label, key, color) in channels {
+        for (label, key, color, _) in channels {
             let Some(values) = c.column(key) else {
                 continue;
             };
