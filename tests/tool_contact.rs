@@ -253,6 +253,26 @@ fn the_rolling_disc_does_not_slip_at_its_contact_point() {
     }
 }
 
+/// An ASCII STL of `surface`, as CAD programs write one.
+fn ascii_stl(surface: &ToolSurface) -> String {
+    let mut text = String::from("solid tool\n");
+    for k in 0..surface.facets.len() {
+        let n = surface.facet_normal(k);
+        text += &format!(
+            "  facet normal {:e} {:e} {:e}\n    outer loop\n",
+            n.x, n.y, n.z
+        );
+        for v in surface.corners(k) {
+            text += &format!(
+                "      vertex {:e} {:e} {:e}\n",
+                v.x as f32, v.y as f32, v.z as f32
+            );
+        }
+        text += "    endloop\n  endfacet\n";
+    }
+    text + "endsolid tool\n"
+}
+
 #[test]
 fn generated_tools_are_closed_and_outward_and_survive_stl_and_obj() {
     let dir = tempfile::tempdir().unwrap();
@@ -264,7 +284,12 @@ fn generated_tools_are_closed_and_outward_and_survive_stl_and_obj() {
         std::fs::write(&stl, mesh_io::stl_bytes(&surface, name)).unwrap();
         let obj = dir.path().join(format!("{name}.obj"));
         std::fs::write(&obj, mesh_io::obj_text(&surface, name)).unwrap();
-        for path in [stl, obj] {
+        // A binary STL whose header starts as an ASCII one does, as many exporters write it.
+        let solid = dir.path().join(format!("{name}_solid_header.stl"));
+        std::fs::write(&solid, mesh_io::stl_bytes(&surface, "solid exported")).unwrap();
+        let ascii = dir.path().join(format!("{name}_ascii.stl"));
+        std::fs::write(&ascii, ascii_stl(&surface)).unwrap();
+        for path in [stl, obj, solid, ascii] {
             let back = mesh_io::load(&path, 1.0).unwrap();
             assert_eq!(back.facets.len(), surface.facets.len());
             assert_close(back.enclosed(), surface.enclosed(), 1e-5, "volume");

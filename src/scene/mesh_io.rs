@@ -56,71 +56,40 @@ fn weld(corners: Vec<[DVec3; 3]>) -> (Vec<DVec3>, Vec<[u32; 3]>) {
     (vertices, triangles)
 }
 
+/// Reads a binary or ASCII STL with `stl_io`. A file of 84 + 50·n bytes is binary whatever its
+/// header says: many exporters start a binary header with `solid `, which `stl_io` takes for
+/// ASCII, so such a header is blanked first (a binary STL's header carries nothing).
 fn read_stl(bytes: &[u8]) -> Result<(Vec<DVec3>, Vec<[u32; 3]>), String> {
-    if bytes.len() >= 84 {
+    let binary = bytes.len() >= 84 && {
         let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize;
-        if bytes.len() == 84 + 50 * n {
-            let f = |o: usize| {
-                f32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]) as f64
-            };
-            let corners = (0..n)
-                .map(|t| {
-                    let base = 84 + 50 * t + 12;
-                    [0, 1, 2].map(|c| {
-                        let o = base + 12 * c;
-                        DVec3::new(f(o), f(o + 4), f(o + 8))
-                    })
-                })
-                .collect();
-            return Ok(weld(corners));
-        }
-    }
-    let text = std::str::from_utf8(bytes).map_err(|_| {
-        "neither a binary STL (its size does not match its triangle count) nor an ASCII STL (not text)".to_owned()
-    })?;
-    if !text.trim_start().starts_with("solid") {
-        return Err(
-            "not an STL file: an ASCII STL starts with `solid`, a binary one has 84 + 50·n bytes"
-                .into(),
-        );
-    }
-    let mut corners = Vec::new();
-    let mut current = Vec::new();
-    for (no, line) in text.lines().enumerate() {
-        let mut words = line.split_whitespace();
-        if words.next() == Some("vertex") {
-            let xyz: Vec<f64> = words
-                .map(|w| w.parse::<f64>())
-                .collect::<Result<_, _>>()
-                .map_err(|_| {
-                    format!(
-                        "line {}: a vertex needs three numbers, got `{}`",
-                        no + 1,
-                        line.trim()
-                    )
-                })?;
-            if xyz.len() != 3 {
-                return Err(format!(
-                    "line {}: a vertex needs three numbers, got `{}`",
-                    no + 1,
-                    line.trim()
-                ));
-            }
-            current.push(DVec3::new(xyz[0], xyz[1], xyz[2]));
-            if current.len() == 3 {
-                corners.push([current[0], current[1], current[2]]);
-                current.clear();
-            }
-        } else if line.trim() == "endloop" && !current.is_empty() {
-            return Err(format!(
-                "line {}: a facet needs exactly three vertices",
-                no + 1
-            ));
-        }
-    }
-    if corners.is_empty() {
+        bytes.len() == 84 + 50 * n
+    };
+    let blanked;
+    let bytes = if binary && bytes.starts_with(b"solid ") {
+        blanked = [&[0u8; 80], &bytes[80..]].concat();
+        &blanked
+    } else {
+        bytes
+    };
+    let mut cursor = std::io::Cursor::new(bytes);
+    let triangles = stl_io::create_stl_reader(&mut cursor)
+        .and_then(|reader| reader.collect::<std::io::Result<Vec<_>>>())
+        .map_err(|e| {
+            format!(
+            "not a readable STL file ({e}): an ASCII STL starts with `solid `, a binary one has \
+             84 + 50·n bytes"
+        )
+        })?;
+    if triangles.is_empty() {
         return Err("the STL file holds no triangle".into());
     }
+    let corners = triangles
+        .iter()
+        .map(|t| {
+            t.vertices
+                .map(|v| DVec3::from(<[f32; 3]>::from(v).map(f64::from)))
+        })
+        .collect();
     Ok(weld(corners))
 }
 
@@ -187,22 +156,20 @@ fn read_obj(bytes: &[u8]) -> Result<(Vec<DVec3>, Vec<[u32; 3]>), String> {
     Ok((vertices, triangles))
 }
 
-/// A binary STL of `surface` (single precision, as the format has it).
+/// A binary STL of `surface` (single precision, as the format has it), written by `stl_io`, with
+/// `header` (its first 80 bytes: a name and the units) in the header `stl_io` leaves blank.
 pub fn stl_bytes(surface: &ToolSurface, header: &str) -> Vec<u8> {
-    let mut out = vec![0u8; 80];
-    for (k, b) in header.bytes().take(80).enumerate() {
-        out[k] = b;
-    }
-    out.extend((surface.facets.len() as u32).to_le_bytes());
-    for k in 0..surface.facets.len() {
-        let n = surface.facet_normal(k);
-        for v in std::iter::once(n).chain(surface.corners(k)) {
-            for c in v.to_array() {
-                out.extend((c as f32).to_le_bytes());
-            }
-        }
-        out.extend([0, 0]);
-    }
+    let single = |v: DVec3| stl_io::Vector::new(v.to_array().map(|c| c as f32));
+    let triangles: Vec<stl_io::Triangle> = (0..surface.facets.len())
+        .map(|k| stl_io::Triangle {
+            normal: single(surface.facet_normal(k)),
+            vertices: surface.corners(k).map(single),
+        })
+        .collect();
+    let mut out = Vec::new();
+    stl_io::write_stl(&mut out, triangles.iter()).expect("writing to memory");
+    let header = &header.as_bytes()[..header.len().min(80)];
+    out[..header.len()].copy_from_slice(header);
     out
 }
 
