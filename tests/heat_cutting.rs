@@ -205,9 +205,13 @@ fn a_frozen_cut_conducts_but_makes_no_more_friction_heat() {
     for _ in 0..steps {
         sim.step();
     }
-    while sliding_work(&sim) == 0.0 {
+    for _ in 0..steps {
+        if sliding_work(&sim) > 0.0 {
+            break;
+        }
         sim.step();
     }
+    assert!(sliding_work(&sim) > 0.0, "the pick slides on the rock");
     let ledger = |sim: &Simulation| *sim.world.resource::<HeatLedger>();
     let tool_temperatures = |sim: &Simulation| {
         sim.world

@@ -12,7 +12,8 @@ use plotters::prelude::*;
 use crate::error::AppError;
 use crate::files::write_atomic;
 use crate::run::summary_figures::{
-    EngagementFigures, HorizonFigures, SteadyFigures, SummaryFigures, ToolFigures, ToolWearFigures,
+    EnergyFigures, EngagementFigures, HorizonFigures, SteadyFigures, SummaryFigures, ToolFigures,
+    ToolWearFigures,
 };
 use crate::scene::Reference;
 use crate::view::plot::{png_of, svg_of, LinePlot, Series};
@@ -148,6 +149,117 @@ fn tool_frame_lines(tool: &ToolFigures, c: &Columns) -> Vec<Series> {
 fn time_span(points: &[(f64, f64)]) -> (f64, f64) {
     let x1 = points.iter().map(|p| p.0).fold(0.0, f64::max);
     (0.0, x1)
+}
+
+/// One place the ledger's input went: its label, its column in energy.csv, its colour and the
+/// summary's figure (J).
+struct EnergyChannel {
+    label: &'static str,
+    column: &'static str,
+    color: [u8; 3],
+    joules: Option<f64>,
+}
+
+/// The ledger's channels, the dissipated ones first and the stored change last.
+fn energy_channels(e: &EnergyFigures) -> [EnergyChannel; 8] {
+    let t = &e.terms;
+    let channel = |label, column, color, joules| EnergyChannel {
+        label,
+        column,
+        color,
+        joules,
+    };
+    [
+        channel(
+            "friction rock–rock",
+            "friction_rock_rock",
+            BLUE,
+            t.friction_rock_rock,
+        ),
+        channel(
+            "friction rock–tool",
+            "friction_rock_tool",
+            ORANGE,
+            t.friction_rock_tool,
+        ),
+        channel(
+            "friction rock–wall",
+            "friction_rock_wall",
+            GREEN,
+            t.friction_rock_wall,
+        ),
+        channel("dashpots", "dashpots", PURPLE, t.dashpots),
+        channel("global damping", "global_damping", RED, t.global_damping),
+        channel("broken bonds", "broken_bonds", GREY, t.broken_bonds),
+        channel("fracture (softening bonds)", "fracture", BROWN, t.fracture),
+        channel(
+            "stored (change)",
+            "stored_change",
+            [0, 0, 0],
+            e.stored_change_j,
+        ),
+    ]
+}
+
+/// The input, each channel's share of it and the balance error.
+fn energy_table(e: &EnergyFigures, channels: &[EnergyChannel]) -> String {
+    let input = or_nan(e.input_j);
+    let share = |j: f64| {
+        if input > 0.0 {
+            format!("{} ({:.1} %)", num(j, "J"), 100.0 * j / input)
+        } else {
+            num(j, "J")
+        }
+    };
+    let mut rows: Vec<(String, String)> = vec![(
+        "input (tools, walls, supports, gravity)".into(),
+        num(input, "J"),
+    )];
+    for c in channels {
+        rows.push((c.label.into(), share(or_nan(c.joules))));
+    }
+    rows.push((
+        "balance error".into(),
+        format!(
+            "{} ({:.2e} of the work)",
+            num(or_nan(e.balance_error_j), "J"),
+            or_nan(e.balance_error_relative)
+        ),
+    ));
+    table(&rows)
+}
+
+/// The channels' histories stacked one on the other, beside the input.
+fn energy_plot(c: &Columns, channels: &[EnergyChannel]) -> String {
+    let t = c.column("t").unwrap_or_default();
+    let mut stack = vec![0.0; t.len()];
+    let mut lines = Vec::new();
+    for channel in channels {
+        let Some(values) = c.column(channel.column) else {
+            continue;
+        };
+        for (s, v) in stack.iter_mut().zip(values) {
+            *s += v;
+        }
+        let points: Vec<(f64, f64)> = t.iter().zip(&stack).map(|(a, b)| (a * 1e3, *b)).collect();
+        lines.push(series(
+            &format!("+ {}", channel.label),
+            decimate(&points, MAX_POINTS),
+            channel.color,
+        ));
+    }
+    lines.push(series(
+        "input",
+        c.points("t", "input", (1e3, 1.0)),
+        [0, 0, 0],
+    ));
+    let plot = LinePlot {
+        title: "where the work went".into(),
+        x_label: "time (ms)".into(),
+        y_label: "energy (J)".into(),
+        series: lines,
+    };
+    figure(plot.svg(), "Each curve adds one channel to those below it; the last stacked curve (stored change) should lie on the input: the gap is the balance error.")
 }
 
 /// Where the table's steady cut lies, and how the low-passed peak was filtered.
@@ -892,94 +1004,12 @@ impl Run {
         let Some(c) = Columns::read(&self.dir.join("energy.csv")) else {
             return String::new();
         };
-        let mut html = String::from("<h2>Energy</h2>\n");
-        let input = or_nan(e.input_j);
-        let share = |j: f64| {
-            if input > 0.0 {
-                format!("{} ({:.1} %)", num(j, "J"), 100.0 * j / input)
-            } else {
-                num(j, "J")
-            }
-        };
-        let t = &e.terms;
-        // Each channel: its label, its column in energy.csv, its colour and the summary's figure.
-        let channels: [(&str, &str, [u8; 3], Option<f64>); 8] = [
-            (
-                "friction rock–rock",
-                "friction_rock_rock",
-                BLUE,
-                t.friction_rock_rock,
-            ),
-            (
-                "friction rock–tool",
-                "friction_rock_tool",
-                ORANGE,
-                t.friction_rock_tool,
-            ),
-            (
-                "friction rock–wall",
-                "friction_rock_wall",
-                GREEN,
-                t.friction_rock_wall,
-            ),
-            ("dashpots", "dashpots", PURPLE, t.dashpots),
-            ("global damping", "global_damping", RED, t.global_damping),
-            ("broken bonds", "broken_bonds", GREY, t.broken_bonds),
-            ("fracture (softening bonds)", "fracture", BROWN, t.fracture),
-            (
-                "stored (change)",
-                "stored_change",
-                [0, 0, 0],
-                e.stored_change_j,
-            ),
-        ];
-        let mut rows: Vec<(String, String)> = vec![(
-            "input (tools, walls, supports, gravity)".into(),
-            num(input, "J"),
-        )];
-        for (label, _, _, figure) in &channels {
-            rows.push(((*label).into(), share(or_nan(*figure))));
-        }
-        rows.push((
-            "balance error".into(),
-            format!(
-                "{} ({:.2e} of the work)",
-                num(or_nan(e.balance_error_j), "J"),
-                or_nan(e.balance_error_relative)
-            ),
-        ));
-        html.push_str(&table(&rows));
-        let t = c.column("t").unwrap_or_default();
-        let mut stack = vec![0.0; t.len()];
-        let mut lines = Vec::new();
-        for (label, key, color, _) in channels {
-            let Some(values) = c.column(key) else {
-                continue;
-            };
-            for (s, v) in stack.iter_mut().zip(values) {
-                *s += v;
-            }
-            let points: Vec<(f64, f64)> =
-                t.iter().zip(&stack).map(|(a, b)| (a * 1e3, *b)).collect();
-            lines.push(series(
-                &format!("+ {label}"),
-                decimate(&points, MAX_POINTS),
-                color,
-            ));
-        }
-        lines.push(series(
-            "input",
-            c.points("t", "input", (1e3, 1.0)),
-            [0, 0, 0],
-        ));
-        let plot = LinePlot {
-            title: "where the work went".into(),
-            x_label: "time (ms)".into(),
-            y_label: "energy (J)".into(),
-            series: lines,
-        };
-        html.push_str(&figure(plot.svg(), "Each curve adds one channel to those below it; the last stacked curve (stored change) should lie on the input: the gap is the balance error."));
-        html
+        let channels = energy_channels(e);
+        format!(
+            "<h2>Energy</h2>\n{}{}",
+            energy_table(e, &channels),
+            energy_plot(&c, &channels)
+        )
     }
 
     fn still(&self) -> String {

@@ -382,6 +382,8 @@ pub fn tool_contact_heat(
     mut assembly: Query<(&Particles, &mut Thermal)>,
     mut tools: Query<(&ToolContacts, &mut ToolThermal), With<Tool>>,
 ) {
+    // Frozen, the contacts of the last step do not slide.
+    let chi = if frozen.is_some() { 0.0 } else { params.chi };
     for (particles, mut thermal) in &mut assembly {
         let thermal = &mut *thermal;
         for (contacts, mut body) in &mut tools {
@@ -391,10 +393,7 @@ pub fn tool_contact_heat(
                 let node = body.nearest_surface_node(rec.touch.body_point);
                 body.contact_nodes.push(node as u32);
                 let material = particles.material[i] as usize;
-                let q = match frozen {
-                    Some(_) => 0.0,
-                    None => params.chi * rec.record.friction_work,
-                };
+                let q = chi * rec.record.friction_work;
                 let tool_share = match params.partition {
                     Partition::Effusivity => {
                         let (et, er) = (body.effusivity[node], rock.effusivity[material]);
