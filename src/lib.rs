@@ -6,6 +6,7 @@ pub mod csv_table;
 pub mod error;
 pub mod files;
 pub mod lab;
+pub mod physics;
 pub mod progress;
 pub mod run;
 pub mod scene;

@@ -35,7 +35,11 @@ fn a_small_cut_closes_its_energy_balance_and_heats_the_tool_at_its_tip() {
         let file = SceneFile::load(Path::new(scene)).unwrap();
         let summary =
             run_scene(&file, &options(out.path(), steps), &AtomicBool::new(false)).unwrap();
-        let heat = summary.heat.expect("the scene has a heat section");
+        let heat = summary
+            .physics
+            .get::<rockcut::run::heat_output::HeatSummary>()
+            .cloned()
+            .expect("the scene has a heat section");
         assert!(heat.generated_j > 0.0, "{scene}: friction made heat");
         assert!(
             heat.balance_error < 1e-4,
@@ -120,7 +124,11 @@ fn a_thermal_horizon_continues_the_cut_to_a_minute_of_cutting() {
     let file =
         SceneFile::load_with(Path::new("tests/scenes/small_pick_heat_2d.ron"), &[setting]).unwrap();
     let summary = run_scene(&file, &options(out.path(), None), &AtomicBool::new(false)).unwrap();
-    let heat = summary.heat.expect("heat");
+    let heat = summary
+        .physics
+        .get::<rockcut::run::heat_output::HeatSummary>()
+        .cloned()
+        .expect("heat");
     let horizon = &heat.horizon[0];
     assert_eq!(horizon.name, "pick");
     assert_eq!(horizon.duty_s, Some((0.005, 0.015)));

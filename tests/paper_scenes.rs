@@ -120,7 +120,11 @@ fn lab_pick_2d_cuts_chips_with_its_cutting_force_along_the_arc() {
 #[test]
 fn roadheader_pick_heats_and_wears_at_the_contact_zone() {
     let run = roadheader();
-    let heat = run.summary.heat.as_ref().expect("heat on");
+    let heat = run
+        .summary
+        .physics
+        .get::<rockcut::run::heat_output::HeatSummary>()
+        .expect("heat on");
     assert!(
         heat.balance_error.abs() < 1e-9,
         "energy balance {}",
@@ -137,7 +141,11 @@ fn roadheader_pick_heats_and_wears_at_the_contact_zone() {
         distance_from_apex(hottest) < 0.012,
         "hottest node {hottest:?} m from the apex"
     );
-    let wear = run.summary.wear.as_ref().expect("wear on");
+    let wear = run
+        .summary
+        .physics
+        .get::<rockcut::run::wear_summary::WearSummary>()
+        .expect("wear on");
     assert!(wear.worn_volume_m3 > 0.0);
     let (at, depth) = deepest_wear(run.dir.path(), "pick");
     assert!(

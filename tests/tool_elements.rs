@@ -279,13 +279,19 @@ fn a_small_cut_with_elements_balances_its_heat_loses_elements_and_cuts_like_the_
     let file = SceneFile::load(scene).unwrap();
     let out = tempfile::tempdir().unwrap();
     let summary = run(&file, out.path());
-    let heat = summary.heat.as_ref().expect("the scene has heat");
+    let heat = summary
+        .physics
+        .get::<rockcut::run::heat_output::HeatSummary>()
+        .expect("the scene has heat");
     assert!(
         heat.balance_error < 1e-4,
         "balance error {:e}",
         heat.balance_error
     );
-    let wear = summary.wear.as_ref().expect("the scene has wear");
+    let wear = summary
+        .physics
+        .get::<rockcut::run::wear_summary::WearSummary>()
+        .expect("the scene has wear");
     assert!(wear.tool_elements_removed > 0, "{wear:?}");
     assert_eq!(
         wear.tools[0].tool_elements_removed,
@@ -306,7 +312,10 @@ fn a_small_cut_with_elements_balances_its_heat_loses_elements_and_cuts_like_the_
     // through its tip, another cut).
     let mut surface = file.clone();
     surface.scene.tools[0].elements = None;
-    surface.scene.wear = None;
+    surface
+        .scene
+        .sections
+        .remove::<rockcut::scene::wear_section::WearSection>();
     let out = tempfile::tempdir().unwrap();
     let reference = run(&surface, out.path());
     let (a, b) = (mean_cutting_force(&summary), mean_cutting_force(&reference));

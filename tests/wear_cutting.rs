@@ -95,7 +95,10 @@ fn a_worn_pick_needs_a_higher_thrust_than_a_sharp_one() {
     let wear_out = tempfile::tempdir().unwrap();
     let worn_file = SceneFile::load(Path::new("tests/scenes/small_pick_wear_2d.ron")).unwrap();
     let worn = run(&worn_file, wear_out.path());
-    let wear = worn.wear.as_ref().expect("the scene wears");
+    let wear = worn
+        .physics
+        .get::<rockcut::run::wear_summary::WearSummary>()
+        .expect("the scene wears");
     let tool = &wear.tools[0];
     assert!(tool.max_depth_m > 0.1e-3, "the tip wore: {tool:?}");
     assert!(
@@ -108,7 +111,13 @@ fn a_worn_pick_needs_a_higher_thrust_than_a_sharp_one() {
         "volume lost = worn − pending: {tool:?}"
     );
     assert_eq!(tool.undone_reshapes, 0, "{tool:?}");
-    assert!(worn.heat.as_ref().unwrap().balance_error < 1e-4);
+    assert!(
+        worn.physics
+            .get::<rockcut::run::heat_output::HeatSummary>()
+            .unwrap()
+            .balance_error
+            < 1e-4
+    );
     for name in [
         "wear_pick.csv",
         "wear_pick.png",
@@ -253,7 +262,11 @@ fn a_rolling_disc_is_refined_and_worn_only_on_its_rim() {
     );
     let dir = tempfile::tempdir().unwrap();
     let summary = run(&file, dir.path());
-    let wear = &summary.wear.as_ref().expect("wear").tools[0];
+    let wear = &summary
+        .physics
+        .get::<rockcut::run::wear_summary::WearSummary>()
+        .expect("wear")
+        .tools[0];
     eprintln!("{wear:?}");
     assert!(wear.volume_error < 1e-6, "{}", wear.volume_error);
     assert_eq!(wear.mesh_closed, Some(true));

@@ -13,7 +13,7 @@ use rockcut_systems::particles::Particles;
 use rockcut_systems::Simulation;
 
 use crate::error::AppError;
-use crate::scene::heat_section::RockThermalSpec;
+use crate::scene::heat_section::{HeatSection, RockThermalSpec};
 use crate::scene::material_file::micro;
 use crate::scene::packing_file::SpecimenPacking;
 use crate::scene::setup::ready;
@@ -107,9 +107,7 @@ pub fn block_scene(dim: Dimension, p: &Particles, bond_gap: f64, moments: Option
             end: EndSpec::Steps(0),
         },
         output: OutputSpec::default(),
-        heat: None,
-        wear: None,
-        energy: None,
+        sections: Default::default(),
         reference: None,
     }
 }
@@ -189,7 +187,7 @@ pub fn heated(mut scene: Scene, every: Option<u64>) -> Scene {
     let section = format!(
         "(rock_convection_w_per_m2_k: 10.0, tool_convection_w_per_m2_k: 10.0, thermal_step: {step}, tools: {{}})"
     );
-    scene.heat = Some(
+    scene.sections.insert::<HeatSection>(
         crate::scene::ron_options()
             .from_str(&section)
             .expect("the bench's heat section is valid"),

@@ -26,6 +26,7 @@ use self::block_scene::block_simulation;
 use self::stage_profile::{add_stage_clock, reset_stage_clock, shares, stage_times, StageTime};
 use crate::error::AppError;
 use crate::scene::setup::ready;
+use crate::scene::wear_section::WearSection;
 use crate::scene::{ColorBy, SceneFile};
 use crate::view::rerun_log::{log_to_rerun, RerunLogger};
 
@@ -330,9 +331,9 @@ fn scene_rows(
 ) -> Result<Vec<BenchRow>, AppError> {
     let file = SceneFile::load(path)?;
     let mut rows = timed_scene(&file, threads, steps, notes)?;
-    if file.scene.wear.is_some() {
+    if file.scene.section::<WearSection>().is_some() {
         let mut without = file.clone();
-        without.scene.wear = None;
+        without.scene.sections.remove::<WearSection>();
         let plain = timed_scene(&without, threads, steps, notes)?;
         for (worn, sharp) in rows.iter().zip(&plain) {
             notes.push(wear_note(&file.scene.name, worn, sharp));
@@ -369,14 +370,7 @@ fn timed_scene(
         ready.sim.clock().step,
         started.elapsed().as_secs_f64()
     ));
-    let physics: Vec<String> = [
-        (file.scene.heat.is_some(), "heat"),
-        (file.scene.wear.is_some(), "wear"),
-    ]
-    .iter()
-    .filter(|(on, _)| *on)
-    .map(|(_, name)| name.to_string())
-    .collect();
+    let physics: Vec<String> = file.scene.sections.keys().map(str::to_owned).collect();
     add_stage_clock(&mut ready.sim);
     let mut rows = Vec::new();
     for &t in threads {

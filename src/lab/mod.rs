@@ -307,9 +307,7 @@ fn lab_scene(material: &RockMaterial, test: LabTest, spec: &Specimen) -> Scene {
             color_by: ColorBy::Damage,
             ..OutputSpec::default()
         },
-        heat: None,
-        wear: None,
-        energy: None,
+        sections: Default::default(),
         reference: None,
     }
 }

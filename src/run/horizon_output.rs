@@ -177,15 +177,16 @@ pub struct HotWear {
     pub operating_temperature_c: f64,
 }
 
-/// Runs the horizon of every tool with a thermal body when the scene asks for one; `None`
-/// otherwise. `steady_rates` is, for each tool in [`ToolOrder`], the rate at which its contacts
+/// Runs the horizon `spec` (the scene's `heat.horizon`, where it has one; `None` otherwise) of
+/// every tool with a thermal body. `steady_rates` is, for each tool in [`ToolOrder`], the rate at which its contacts
 /// heated it over its steady cut (W), where it has one: the heat input's total while engaged.
 pub fn run_horizons(
     file: &SceneFile,
+    spec: Option<&HorizonSpec>,
     sim: &Simulation,
     steady_rates: &[Option<f64>],
 ) -> Result<Option<Horizons>, AppError> {
-    let Some(spec) = file.scene.heat.as_ref().and_then(|h| h.horizon.as_ref()) else {
+    let Some(spec) = spec else {
         return Ok(None);
     };
     let mut out = Vec::new();

@@ -29,27 +29,23 @@ use rockcut_systems::{Simulation, Stage};
 
 use crate::error::{io_error, AppError};
 use crate::files::write_atomic;
+use crate::physics::registry::{summaries, REGISTRY};
+use crate::physics::SummaryEntries;
 use crate::progress::Progress;
 use crate::run::checkpoint_file::{CheckpointEvery, CheckpointFile, CHECKPOINT_NAME};
 use crate::run::csv_log::{flush_all, reload_all, Logs};
-use crate::run::element_output::log_element_tools_to_rerun;
-use crate::run::heat_output::{record_temperatures, HeatSummary, TemperatureHistory};
+use crate::run::heat_output::TemperatureHistory;
 use crate::run::output::{
     clear_run_folder, record_forces, state_digest, EndState, ForceHistory, FragmentSummary,
-    ToolForceSummary, WallForceSummary, WallSeries,
+    ToolForceSummary, WallForceSummary,
 };
 use crate::run::steady_cut::SteadyRule;
 use crate::run::vtk_output::{VtkFrame, VtkSeries};
-use crate::run::wear_output::{record_wear, worn_tool_files, WearHistory};
-use crate::run::wear_summary::WearSummary;
-use crate::scene::energy_section::{energy_csv, EnergySummary};
-use crate::scene::fracture_section::FractureSummary;
+use crate::scene::heat_section::HeatSection;
 use crate::scene::setup::{ready, Ready};
-use crate::scene::supports_section::{log_supports_to_rerun, SupportSummary};
 use crate::scene::{SceneFile, SteadySpec};
 pub use crate::view::rerun_log::RerunMode;
 use crate::view::rerun_log::{attach_logger, close_stream, open_stream, RerunLogger};
-use rockcut_systems::supports::{Support, SupportLoad, SupportOrder};
 
 #[derive(Clone, Debug)]
 pub struct RunOptions {
@@ -124,21 +120,15 @@ pub struct RunSummary {
     pub packings: Vec<PackingStats>,
     pub walls: Vec<WallForceSummary>,
     pub tools: Vec<ToolForceSummary>,
-    /// The reactions of the scene's supports; empty without supports.
-    pub supports: Vec<SupportSummary>,
     pub fragments: FragmentSummary,
     /// Work of all tools on the rock (J; 2D per m of thickness).
     pub cutting_work_j: f64,
     /// Cutting work per volume of detached rock (J/m³); null when nothing was detached.
     pub specific_energy_j_per_m3: Option<f64>,
-    /// The thermal model's energy balance and temperatures; null when the scene has no heat.
-    pub heat: Option<HeatSummary>,
-    /// Tool wear and reshaping; null when the scene has no wear.
-    pub wear: Option<WearSummary>,
-    /// The energy ledger; null when the scene has no `energy` section.
-    pub energy: Option<EnergySummary>,
-    /// The softening bonds; null when no material has a `fracture` energy.
-    pub fracture: Option<FractureSummary>,
+    /// Each physics' entry by its name (`heat`, `wear`, `energy`, `fracture`, …); absent where
+    /// the scene does not ask for it.
+    #[serde(flatten)]
+    pub physics: SummaryEntries,
     pub recording: Option<String>,
     /// The scene's `reference` values, for the report.
     pub reference: Option<crate::scene::Reference>,
@@ -241,16 +231,8 @@ impl<'a> Run<'a> {
         sim.save_resource::<ForceHistory>();
         sim.schedule
             .add_systems(record_forces.in_set(Stage::Output));
-        if scene.heat.is_some() {
-            sim.world.insert_resource(TemperatureHistory::new(interval));
-            sim.save_resource::<TemperatureHistory>();
-            sim.schedule
-                .add_systems(record_temperatures.in_set(Stage::Output));
-        }
-        if scene.wear.is_some() {
-            sim.world.insert_resource(WearHistory::new(interval));
-            sim.save_resource::<WearHistory>();
-            sim.schedule.add_systems(record_wear.in_set(Stage::Output));
+        for physics in REGISTRY {
+            physics.record(file, &mut sim);
         }
         sim.rebuilt::<RerunLogger>();
         let steady_rule = steady_rule(&scene.output.steady, &sim.particles().radius);
@@ -288,9 +270,9 @@ impl<'a> Run<'a> {
                 output.rerun_interval,
                 output.color_by,
             )?;
-            self.sim.schedule.add_systems(
-                (log_element_tools_to_rerun, log_supports_to_rerun).in_set(Stage::Output),
-            );
+            for physics in REGISTRY {
+                physics.log_to_rerun(&mut self.sim);
+            }
         }
         if let Some(every) = self.opts.vtk_every {
             let mut vtk = VtkSeries::open(
@@ -298,7 +280,7 @@ impl<'a> Run<'a> {
                 every,
                 std::mem::take(&mut self.earlier_vtk_frames),
             )?;
-            vtk.write_frame_if_due(&self.sim, &self.initial_clusters)?;
+            vtk.write_frame_if_due(&self.sim, &self.initial_clusters, REGISTRY)?;
             self.vtk = Some(vtk);
         }
         Ok(())
@@ -320,12 +302,6 @@ impl<'a> Run<'a> {
         let started = Instant::now();
         let mut last_flush = Instant::now();
         let mut last_checkpoint = (Instant::now(), first_step);
-        let export_interval = self
-            .file
-            .scene
-            .wear
-            .as_ref()
-            .and_then(|w| w.export_interval);
         self.write_summary(RunStatus::Running, 0.0)?;
         let mut status = RunStatus::Completed;
         while self.sim.clock().step < self.steps {
@@ -348,12 +324,11 @@ impl<'a> Run<'a> {
                     out.display()
                 )));
             }
-            if export_interval.is_some_and(|n| step.is_multiple_of(n)) {
-                let files = worn_tool_files(&self.sim, &format!("_{step:08}"), false);
-                write_files(&out, &files)?;
+            for physics in REGISTRY {
+                write_files(&out, &physics.step_files(self.file, &self.sim))?;
             }
             if let Some(vtk) = &mut self.vtk {
-                vtk.write_frame_if_due(&self.sim, &self.initial_clusters)?;
+                vtk.write_frame_if_due(&self.sim, &self.initial_clusters, REGISTRY)?;
             }
             if last_flush.elapsed() > Duration::from_secs(10) {
                 self.write_series()?;
@@ -381,11 +356,17 @@ impl<'a> Run<'a> {
     fn finish(mut self, status: RunStatus, seconds: f64) -> Result<RunSummary, AppError> {
         let out = self.opts.out.clone();
         self.write_series()?;
-        write_files(&out, &worn_tool_files(&self.sim, "", true))?;
+        for physics in REGISTRY {
+            write_files(&out, &physics.end_files(&self.sim))?;
+        }
         self.write_end_state()?;
         if status == RunStatus::Completed {
             let rates = self.steady_heating_rates();
-            if let Some(horizons) = horizon_output::run_horizons(self.file, &self.sim, &rates)? {
+            let heat = self.file.scene.section::<HeatSection>();
+            let spec = heat.and_then(|h| h.horizon.as_ref());
+            if let Some(horizons) =
+                horizon_output::run_horizons(self.file, spec, &self.sim, &rates)?
+            {
                 write_files(&out, &horizons.files()?)?;
                 self.sim.world.insert_resource(horizons);
             }
@@ -474,29 +455,17 @@ impl<'a> Run<'a> {
     ) -> Result<(), AppError> {
         let (out, world) = (&self.opts.out, &mut self.sim.world);
         apply(out, world.resource_mut::<ForceHistory>().logs())?;
-        if let Some(mut temperatures) = world.get_resource_mut::<TemperatureHistory>() {
-            apply(out, temperatures.logs())?;
-        }
-        if let Some(mut wear) = world.get_resource_mut::<WearHistory>() {
-            apply(out, wear.logs())?;
-        }
-        Ok(())
+        REGISTRY
+            .iter()
+            .try_for_each(|physics| apply(out, physics.logs(world)))
     }
 
     /// The histories appended, and their plots and the energy ledger written whole.
     fn write_series(&mut self) -> Result<(), AppError> {
         self.append_histories()?;
-        let (out, world) = (&self.opts.out, &self.sim.world);
-        if let Some(temperatures) = world.get_resource::<TemperatureHistory>() {
-            write_files(out, &temperatures.plots())?;
-        }
-        if let Some(wear) = world.get_resource::<WearHistory>() {
-            write_files(out, &wear.plots())?;
-        }
-        if let Some(energy) = energy_csv(&self.sim) {
-            write_files(out, &[energy])?;
-        }
-        Ok(())
+        REGISTRY
+            .iter()
+            .try_for_each(|physics| write_files(&self.opts.out, &physics.series_files(&self.sim)))
     }
 
     fn end_state(&self) -> EndState {
@@ -613,37 +582,15 @@ impl<'a> Run<'a> {
             packings: self.packings.clone(),
             walls: history.walls.iter().map(WallForceSummary::of).collect(),
             tools,
-            supports: support_summaries(sim, &history.supports),
             fragments,
             cutting_work_j,
             specific_energy_j_per_m3,
-            heat: HeatSummary::of(sim),
-            wear: WearSummary::of(sim),
-            energy: EnergySummary::of(sim),
-            fracture: FractureSummary::of(sim),
+            physics: summaries(sim),
             recording: (self.opts.rerun == RerunMode::Save)
                 .then(|| self.recording_path.display().to_string()),
             reference: scene.reference.clone(),
         }
     }
-}
-
-/// What the summary says of each support, from its reaction history.
-fn support_summaries(sim: &Simulation, series: &[WallSeries]) -> Vec<SupportSummary> {
-    let Some(order) = sim.world.get_resource::<SupportOrder>() else {
-        return Vec::new();
-    };
-    order
-        .0
-        .iter()
-        .zip(series)
-        .filter_map(|(&e, s)| {
-            let entity = sim.world.entity(e);
-            let support = entity.get::<Support>()?;
-            let work = entity.get::<SupportLoad>().map_or(0.0, |l| l.work);
-            Some(SupportSummary::of(s, support, work))
-        })
-        .collect()
 }
 
 /// The summary of a run still preparing (packing, bonding): a run killed then leaves it.

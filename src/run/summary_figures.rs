@@ -34,21 +34,23 @@ pub struct SummaryFigures {
     #[serde(deserialize_with = "present")]
     pub cutting_work_j: Option<f64>,
     pub tools: Vec<ToolFigures>,
+    /// Absent without supports.
+    #[serde(default)]
     pub supports: Vec<SupportFigures>,
     /// The scene's reference values; null without a `reference` section.
     #[serde(deserialize_with = "present")]
     pub reference: Option<crate::scene::Reference>,
     pub fragments: FragmentFigures,
-    /// Null without an `energy` section.
-    #[serde(deserialize_with = "present")]
+    /// Absent without an `energy` section.
+    #[serde(default)]
     pub energy: Option<EnergyFigures>,
     #[serde(deserialize_with = "present")]
     pub specific_energy_j_per_m3: Option<f64>,
-    /// Null without a `heat` section.
-    #[serde(deserialize_with = "present")]
+    /// Absent without a `heat` section.
+    #[serde(default)]
     pub heat: Option<HeatFigures>,
-    /// Null without a `wear` section.
-    #[serde(deserialize_with = "present")]
+    /// Absent without a `wear` section.
+    #[serde(default)]
     pub wear: Option<WearFigures>,
 }
 

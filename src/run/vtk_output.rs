@@ -2,10 +2,11 @@
 //! each tool's surface as VTP in `vtk/`, and `run.pvd`, the time series ParaView opens.
 //!
 //! Particles carry radius, velocity, damage (the share of their initial bonds broken), fragment
-//! (their bonded cluster), detached (1 for rock that has left the block), material and, with
-//! heat, temperature. Tool surfaces are in world coordinates, with the wear depth and, with
-//! heat, the temperature of the nearest thermal node at each vertex. The files are written with
-//! vtkio; `run.pvd` is a short XML index written here.
+//! (their bonded cluster), detached (1 for rock that has left the block), material and the
+//! fields each physics adds (heat: temperature). Tool surfaces are in world coordinates, with
+//! the fields each physics adds at their vertices (wear: the depth; heat: the temperature of
+//! the nearest thermal node). The files are written with vtkio; `run.pvd` is a short XML index
+//! written here.
 
 use std::path::{Path, PathBuf};
 
@@ -17,14 +18,13 @@ use vtkio::model::{
 
 use rockcut_systems::bonds::Bonds;
 use rockcut_systems::fragments::Clusters;
-use rockcut_systems::heat::{Thermal, ToolThermal};
 use rockcut_systems::params::Dimension;
 use rockcut_systems::tools::{Tool, ToolFacets, ToolOrder};
-use rockcut_systems::wear::ToolWear;
 use rockcut_systems::Simulation;
 
 use crate::error::{io_error, AppError};
 use crate::files::write_atomic;
+use crate::physics::AppPhysics;
 
 /// The folder of the VTK frames inside a run folder.
 pub const VTK_FOLDER: &str = "vtk";
@@ -58,11 +58,13 @@ impl VtkSeries {
         })
     }
 
-    /// Writes the frame of the state now if its step is due and not yet written, and the index.
+    /// Writes the frame of the state now, with the fields of `physics`, if its step is due and
+    /// not yet written, and the index.
     pub fn write_frame_if_due(
         &mut self,
         sim: &Simulation,
         initial: &Clusters,
+        physics: &[&dyn AppPhysics],
     ) -> Result<(), AppError> {
         let clock = sim.clock();
         let written = self.frames.last().is_some_and(|f| f.step >= clock.step);
@@ -71,13 +73,13 @@ impl VtkSeries {
         }
         let mut files = vec![(
             format!("{VTK_FOLDER}/particles_{:08}.vtu", clock.step),
-            particles_vtk(sim, initial),
+            particles_vtk(sim, initial, physics),
         )];
         files.push((
             format!("{VTK_FOLDER}/broken_bonds_{:08}.vtp", clock.step),
             broken_bonds_vtk(sim),
         ));
-        for (name, vtk) in tool_surfaces_vtk(sim) {
+        for (name, vtk) in tool_surfaces_vtk(sim, physics) {
             files.push((
                 format!("{VTK_FOLDER}/tool_{name}_{:08}.vtp", clock.step),
                 vtk,
@@ -156,7 +158,7 @@ fn damage(n: usize, bonds: &Bonds) -> Vec<f64> {
         .collect()
 }
 
-fn particles_vtk(sim: &Simulation, initial: &Clusters) -> Vtk {
+fn particles_vtk(sim: &Simulation, initial: &Clusters, physics: &[&dyn AppPhysics]) -> Vtk {
     let p = sim.particles();
     let n = p.len();
     let clusters = Clusters::of(n, sim.bonds());
@@ -176,8 +178,10 @@ fn particles_vtk(sim: &Simulation, initial: &Clusters) -> Vtk {
                 .collect::<Vec<u32>>(),
         ),
     ];
-    if let Some(thermal) = sim.world.get::<Thermal>(sim.assembly()) {
-        point.push(scalars("temperature", thermal.temperature.clone()));
+    for physics in physics {
+        for (name, values) in physics.vtk_particle_fields(sim) {
+            point.push(scalars(name, values));
+        }
     }
     vtk(
         "rockcut particles",
@@ -237,7 +241,7 @@ fn broken_bonds_vtk(sim: &Simulation) -> Vtk {
 }
 
 /// Each tool's surface now, by tool name.
-fn tool_surfaces_vtk(sim: &Simulation) -> Vec<(String, Vtk)> {
+fn tool_surfaces_vtk(sim: &Simulation, physics: &[&dyn AppPhysics]) -> Vec<(String, Vtk)> {
     let dim = *sim.world.resource::<Dimension>();
     sim.world
         .resource::<ToolOrder>()
@@ -248,18 +252,11 @@ fn tool_surfaces_vtk(sim: &Simulation) -> Vec<(String, Vtk)> {
             let tool = entity.get::<Tool>().expect("tool");
             let facets = entity.get::<ToolFacets>().expect("tool facets");
             let surface = &facets.surface;
-            let mut point = Vec::new();
-            if let Some(wear) = entity.get::<ToolWear>() {
-                point.push(scalars("wear_depth", wear.depth.clone()));
-            }
-            if let Some(thermal) = entity.get::<ToolThermal>() {
-                let t = surface
-                    .vertices
-                    .iter()
-                    .map(|&v| thermal.temperature[thermal.nearest_surface_node(v)])
-                    .collect();
-                point.push(scalars("temperature", t));
-            }
+            let point = physics
+                .iter()
+                .flat_map(|physics| physics.vtk_tool_fields(entity, surface))
+                .map(|(name, values)| scalars(name, values))
+                .collect();
             let corners = |k: usize| if dim == Dimension::D2 { 2 } else { 3 } * k as u64;
             let topology = VertexNumbers::XML {
                 connectivity: surface

@@ -108,7 +108,6 @@ pub fn check_values(file: &SceneFile) -> Result<(), SceneError> {
     check_walls(file)?;
     check_tools(file)?;
     check_specimens(file)?;
-    crate::scene::supports_section::check_supports(file)?;
     check_time(file)
 }
 

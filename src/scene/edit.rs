@@ -77,6 +77,38 @@ pub fn apply(text: &str, setting: &Setting) -> Result<String, String> {
     Ok(out)
 }
 
+/// A field of the scene's top-level struct: its key, its value's bytes, and the bytes of the
+/// whole `key: value,`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TopLevelField {
+    pub key: String,
+    pub value: Range<usize>,
+    pub whole: Range<usize>,
+}
+
+/// The fields of the scene's top-level struct, in the file's order.
+pub fn top_level_fields(text: &str) -> Result<Vec<TopLevelField>, String> {
+    let root = Parser::new(text).document()?;
+    let Kind::Fields { entries, .. } = root.kind else {
+        return Ok(Vec::new());
+    };
+    let fields = entries.into_iter().map(|(key, value)| {
+        let start = text[..value.span.start]
+            .rfind(key.as_str())
+            .unwrap_or(value.span.start);
+        let mut after = Parser::new(text);
+        after.at = value.span.end;
+        after.skip_blank();
+        after.eat(b',');
+        TopLevelField {
+            key,
+            whole: start..after.at,
+            value: value.span,
+        }
+    });
+    Ok(fields.collect())
+}
+
 fn missing(setting: &Setting, here: &str, step: &str, known: &[String]) -> String {
     let place = if here.is_empty() { "the scene" } else { here };
     let hint = if known.is_empty() {

@@ -2,13 +2,41 @@
 //! that name the file, the place and the fix, and turned into the `ElementToolPhysics` of
 //! `rockcut_systems::tool_elements`. Fields and units: `scenes/README.md`.
 
+use bevy_ecs::prelude::*;
 use serde::Deserialize;
 
 use rockcut_systems::params::Dimension;
 use rockcut_systems::tool_elements::{ElementToolPhysics, ToolElements};
-use rockcut_systems::Simulation;
+use rockcut_systems::{Simulation, Stage};
 
+use crate::physics::AppPhysics;
+use crate::run::element_output::log_element_tools_to_rerun;
 use crate::scene::{Positive, SceneError, SceneFile};
+
+/// The element tools' application side: asked for by a tool's `elements` field.
+pub struct ElementTools;
+
+impl AppPhysics for ElementTools {
+    fn name(&self) -> &'static str {
+        "elements"
+    }
+
+    fn check(&self, file: &SceneFile) -> Result<(), SceneError> {
+        check(file)
+    }
+
+    fn build(&self, file: &SceneFile, sim: &mut Simulation) -> Result<(), SceneError> {
+        if let Some(elements) = element_physics(file, sim)? {
+            sim.add_physics(elements);
+        }
+        Ok(())
+    }
+
+    fn log_to_rerun(&self, sim: &mut Simulation) {
+        sim.schedule
+            .add_systems(log_element_tools_to_rerun.in_set(Stage::Output));
+    }
+}
 
 /// `elements: (diameter: d)`: the tool's section filled with discs of diameter d (m) on a
 /// square lattice of spacing d; the rock touches the discs, wear removes them.
@@ -37,26 +65,15 @@ pub fn diameter(file: &SceneFile, name: &str) -> Option<f64> {
     tool.elements.map(|e| e.diameter.0)
 }
 
-/// Checks the tools' `elements`: 2D scenes only, and no other thermal node spacing.
-pub fn check(file: &SceneFile) -> Result<(), SceneError> {
-    for (k, occurrence, spec) in element_tools(file) {
+/// Checks the tools' `elements`: 2D scenes only (the heat section checks that their thermal
+/// nodes are their elements).
+fn check(file: &SceneFile) -> Result<(), SceneError> {
+    for (k, occurrence, _) in element_tools(file) {
         let name = &file.scene.tools[k].name;
         let at = |message: String| file.error_at("elements", occurrence, message);
         if file.scene.dimension != Dimension::D2 {
             return Err(at(format!(
                 "tool \"{name}\": a tool of discrete elements is 2D only; remove elements (the 3D tool is its surface) or make the scene D2"
-            )));
-        }
-        let spacing = file
-            .scene
-            .heat
-            .as_ref()
-            .and_then(|h| h.tools.get(name))
-            .and_then(|t| t.node_spacing);
-        if let Some(s) = spacing.filter(|s| s.0 != spec.diameter.0) {
-            return Err(at(format!(
-                "tool \"{name}\": its thermal nodes are its elements, but heat.tools.\"{name}\".node_spacing = {:e} m differs from the element diameter {:e} m; remove node_spacing",
-                s.0, spec.diameter.0
             )));
         }
     }

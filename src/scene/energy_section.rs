@@ -1,12 +1,47 @@
 //! The `energy` section: the energy ledger of `rockcut_systems::energy` (where the tools' work
 //! went), its `energy.csv` history and its summary entry. Absent: no ledger.
 
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
 
 use rockcut_systems::energy::{EnergyLedger, EnergyPhysics, EnergyTerms};
 use rockcut_systems::Simulation;
 
-use crate::scene::Scene;
+use crate::physics::{parse_section, AppPhysics, SceneSection, SectionParser, SummaryEntry};
+use crate::scene::{Scene, SceneError, SceneFile};
+
+/// The energy ledger's application side.
+pub struct Energy;
+
+impl AppPhysics for Energy {
+    fn name(&self) -> &'static str {
+        EnergySection::KEY
+    }
+
+    fn section(&self) -> Option<SectionParser> {
+        Some(parse_section::<EnergySection>)
+    }
+
+    fn build(&self, file: &SceneFile, sim: &mut Simulation) -> Result<(), SceneError> {
+        if let Some(energy) = energy_physics(&file.scene) {
+            sim.add_physics(energy);
+        }
+        Ok(())
+    }
+
+    fn series_files(&self, sim: &Simulation) -> Vec<(String, Vec<u8>)> {
+        energy_csv(sim).into_iter().collect()
+    }
+
+    fn summary(&self, sim: &Simulation) -> Option<Arc<dyn SummaryEntry>> {
+        EnergySummary::of(sim).map(|s| Arc::new(s) as _)
+    }
+}
+
+impl SceneSection for EnergySection {
+    const KEY: &'static str = "energy";
+}
 
 /// The scene's `energy` section.
 #[derive(Clone, Copy, Debug, Default, Deserialize)]
@@ -19,7 +54,7 @@ pub struct EnergySection {
 
 /// The ledger plugin of a scene; `None` without an `energy` section.
 pub fn energy_physics(scene: &Scene) -> Option<EnergyPhysics> {
-    scene.energy.map(|e| EnergyPhysics {
+    scene.section::<EnergySection>().map(|e| EnergyPhysics {
         interval: e.interval.unwrap_or(scene.output.force_interval).max(1),
     })
 }

@@ -2,12 +2,35 @@
 //! spend the rock's fracture energy before they break; its plugin and its summary entry.
 //! Absent on every material: the paper's elastic-brittle bonds.
 
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
 
 use rockcut_systems::softening::{BondSoftening, BondSofteningPhysics};
 use rockcut_systems::Simulation;
 
-use crate::scene::{Positive, Scene};
+use crate::physics::{AppPhysics, SummaryEntry};
+use crate::scene::{Positive, Scene, SceneError, SceneFile};
+
+/// The softening bonds' application side: asked for by a material's `fracture` entry.
+pub struct Fracture;
+
+impl AppPhysics for Fracture {
+    fn name(&self) -> &'static str {
+        "fracture"
+    }
+
+    fn build(&self, file: &SceneFile, sim: &mut Simulation) -> Result<(), SceneError> {
+        if let Some(softening) = softening_physics(&file.scene) {
+            sim.add_physics(softening);
+        }
+        Ok(())
+    }
+
+    fn summary(&self, sim: &Simulation) -> Option<Arc<dyn SummaryEntry>> {
+        FractureSummary::of(sim).map(|s| Arc::new(s) as _)
+    }
+}
 
 /// `fracture: (energy: G_f)` in a material's micro parameters.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]

@@ -6,17 +6,100 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
+use bevy_ecs::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use rockcut_systems::heat::{
-    HeatParameters, HeatPlugin, Partition, ThermalInterval, ThermalSolid, TipMaterial, ToolThermal,
-    SUBSTEP_FRACTION,
+    HeatParameters, HeatPlugin, Partition, Thermal, ThermalInterval, ThermalSolid, TipMaterial,
+    ToolThermal, SUBSTEP_FRACTION,
 };
-use rockcut_systems::Simulation;
+use rockcut_systems::tool_geometry::ToolSurface;
+use rockcut_systems::{Simulation, Stage};
 
+use crate::physics::{parse_section, AppPhysics, SceneSection, SectionParser, SummaryEntry};
+use crate::run::csv_log::Logs;
+use crate::run::heat_output::{record_temperatures, HeatSummary, TemperatureHistory};
 use crate::scene::tool_material::{TipSpec, ToolMaterial};
 use crate::scene::{NonNegative, Positive, SafetyFactor, SceneError, SceneFile, UnitFraction};
+
+/// The thermal model's application side: the `heat` section, the temperature histories and
+/// plots, and the summary's `heat` entry.
+pub struct Heat;
+
+impl AppPhysics for Heat {
+    fn name(&self) -> &'static str {
+        HeatSection::KEY
+    }
+
+    fn section(&self) -> Option<SectionParser> {
+        Some(parse_section::<HeatSection>)
+    }
+
+    fn check(&self, file: &SceneFile) -> Result<(), SceneError> {
+        check(file)
+    }
+
+    fn build(&self, file: &SceneFile, sim: &mut Simulation) -> Result<(), SceneError> {
+        if let Some(heat) = heat_plugin(file, sim)? {
+            sim.add_physics(heat);
+        }
+        Ok(())
+    }
+
+    fn record(&self, file: &SceneFile, sim: &mut Simulation) {
+        if file.scene.section::<HeatSection>().is_none() {
+            return;
+        }
+        let interval = file.scene.output.force_interval;
+        sim.world.insert_resource(TemperatureHistory::new(interval));
+        sim.save_resource::<TemperatureHistory>();
+        sim.schedule
+            .add_systems(record_temperatures.in_set(Stage::Output));
+    }
+
+    fn logs<'w>(&self, world: &'w mut World) -> Logs<'w> {
+        match world.get_resource_mut::<TemperatureHistory>() {
+            Some(history) => history.into_inner().logs(),
+            None => Vec::new(),
+        }
+    }
+
+    fn series_files(&self, sim: &Simulation) -> Vec<(String, Vec<u8>)> {
+        let history = sim.world.get_resource::<TemperatureHistory>();
+        history.map_or(Vec::new(), TemperatureHistory::plots)
+    }
+
+    fn summary(&self, sim: &Simulation) -> Option<Arc<dyn SummaryEntry>> {
+        HeatSummary::of(sim).map(|s| Arc::new(s) as _)
+    }
+
+    fn vtk_particle_fields(&self, sim: &Simulation) -> Vec<(&'static str, Vec<f64>)> {
+        match sim.world.get::<Thermal>(sim.assembly()) {
+            Some(thermal) => vec![("temperature", thermal.temperature.clone())],
+            None => Vec::new(),
+        }
+    }
+
+    /// The temperature of the nearest thermal node at each vertex.
+    fn vtk_tool_fields(
+        &self,
+        tool: EntityRef,
+        surface: &ToolSurface,
+    ) -> Vec<(&'static str, Vec<f64>)> {
+        let Some(thermal) = tool.get::<ToolThermal>() else {
+            return Vec::new();
+        };
+        let vertices = surface.vertices.iter();
+        let t = vertices.map(|&v| thermal.temperature[thermal.nearest_surface_node(v)]);
+        vec![("temperature", t.collect())]
+    }
+}
+
+impl SceneSection for HeatSection {
+    const KEY: &'static str = "heat";
+}
 
 /// A rock's thermal properties (a material file's or an inline material's `thermal`).
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
@@ -146,9 +229,9 @@ impl HeatSection {
 }
 
 /// Checks the scene's `heat` section against its materials and tools (when it has one).
-pub fn check(file: &SceneFile) -> Result<(), SceneError> {
+fn check(file: &SceneFile) -> Result<(), SceneError> {
     let scene = &file.scene;
-    let Some(heat) = &scene.heat else {
+    let Some(heat) = scene.section::<HeatSection>() else {
         return Ok(());
     };
     let at = |message: String| file.error_at("heat", 0, message);
@@ -179,6 +262,7 @@ pub fn check(file: &SceneFile) -> Result<(), SceneError> {
             )));
         }
     }
+    check_element_nodes(file, heat)?;
     if let Some(horizon) = &heat.horizon {
         crate::run::horizon_output::check(horizon).map_err(|e| at(format!("heat.horizon: {e}")))?;
     }
@@ -190,9 +274,30 @@ pub fn check(file: &SceneFile) -> Result<(), SceneError> {
     Ok(())
 }
 
+/// A tool of elements conducts through its elements: no other thermal node spacing.
+fn check_element_nodes(file: &SceneFile, heat: &HeatSection) -> Result<(), SceneError> {
+    for (name, spec) in &heat.tools {
+        let diameter = crate::scene::element_tools::diameter(file, name);
+        let (Some(d), Some(s)) = (diameter, spec.node_spacing) else {
+            continue;
+        };
+        if s.0 != d {
+            return Err(file.error_at_or(
+                "node_spacing",
+                "heat",
+                format!(
+                    "tool \"{name}\": its thermal nodes are its elements, but heat.tools.\"{name}\".node_spacing = {:e} m differs from the element diameter {d:e} m; remove node_spacing",
+                    s.0
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The thermal model of a scene, for `sim` built from it; `None` without a `heat` section.
 pub fn heat_plugin(file: &SceneFile, sim: &Simulation) -> Result<Option<HeatPlugin>, SceneError> {
-    let Some(heat) = &file.scene.heat else {
+    let Some(heat) = file.scene.section::<HeatSection>() else {
         return Ok(None);
     };
     let rock = file

@@ -8,6 +8,7 @@ pub mod element_tools;
 pub mod energy_section;
 pub mod fracture_section;
 pub mod heat_section;
+pub mod load;
 pub mod material_file;
 pub mod mesh_io;
 pub mod packing_file;
@@ -19,7 +20,6 @@ pub mod tool_material;
 pub mod tool_shapes;
 pub mod wear_section;
 
-use crate::scene::edit::Setting;
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -149,19 +149,21 @@ pub struct Scene {
     pub time: TimeSpec,
     #[serde(default)]
     pub output: OutputSpec,
-    /// The thermal model (absent: off); see `heat_section`.
-    #[serde(default)]
-    pub heat: Option<crate::scene::heat_section::HeatSection>,
-    /// Tool wear and reshaping (absent: off); see `wear_section`.
-    #[serde(default)]
-    pub wear: Option<crate::scene::wear_section::WearSection>,
-    /// The energy ledger (absent: off); see `energy_section`.
-    #[serde(default)]
-    pub energy: Option<crate::scene::energy_section::EnergySection>,
+    /// The physics sections (`heat`, `wear`, `energy`, …; absent: off), each read by its
+    /// physics in the registry of `crate::physics`.
+    #[serde(skip)]
+    pub sections: crate::physics::sections::Sections,
     /// Measured values to compare the run with (a rig test, the paper), shown beside the
     /// report's figures; absent: none.
     #[serde(default)]
     pub reference: Option<Reference>,
+}
+
+impl Scene {
+    /// The scene's physics section `T`, where it has one.
+    pub fn section<T: crate::physics::sections::SceneSection>(&self) -> Option<&T> {
+        self.sections.get::<T>()
+    }
 }
 
 /// What a run is compared with in its report: the figures of a rig test or a paper.
@@ -772,42 +774,6 @@ pub struct SceneFile {
 }
 
 impl SceneFile {
-    /// Reads, parses and checks a scene file.
-    pub fn load(path: &Path) -> Result<Self, SceneError> {
-        Self::load_with(path, &[])
-    }
-
-    /// Reads a scene file with `settings` applied to its text (`rockcut run --set`).
-    pub fn load_with(path: &Path, settings: &[Setting]) -> Result<Self, SceneError> {
-        let text = read_text(path, "scene file")?;
-        let text =
-            crate::scene::edit::apply_all(&text, settings).map_err(|message| SceneError {
-                file: path.to_owned(),
-                line: 0,
-                column: 0,
-                message,
-            })?;
-        Self::parse(path, text)
-    }
-
-    pub fn parse(path: &Path, text: String) -> Result<Self, SceneError> {
-        let scene: Scene = parse_ron(path, &text)?;
-        let mut file = Self {
-            path: path.to_owned(),
-            text,
-            scene,
-            warnings: Vec::new(),
-        };
-        file.include_material_files()?;
-        file.read_packing_files()?;
-        file.check_references()?;
-        crate::scene::checks::check_values(&file)?;
-        crate::scene::heat_section::check(&file)?;
-        crate::scene::wear_section::check(&file)?;
-        crate::scene::element_tools::check(&file)?;
-        Ok(file)
-    }
-
     /// An error at the `occurrence`-th (0-based) appearance of field `key` in the file.
     pub fn error_at(&self, key: &str, occurrence: usize, message: String) -> SceneError {
         error_at(&self.path, &self.text, key, occurrence, message)
@@ -1045,7 +1011,9 @@ impl SceneFile {
     /// Output intervals of a step at least, a positive skin, and a colouring the scene can give.
     fn check_output(&self) -> Result<(), SceneError> {
         let o = &self.scene.output;
-        if o.color_by == ColorBy::Temperature && self.scene.heat.is_none() {
+        if o.color_by == ColorBy::Temperature
+            && self.scene.section::<heat_section::HeatSection>().is_none()
+        {
             return Err(self.error_at(
                 "color_by",
                 0,
@@ -1092,7 +1060,22 @@ pub fn ron_options() -> ron::Options {
 /// Parses RON text (optional fields take plain values: `segments: 16`, not `Some(16)`) into an
 /// error that names the file, line and column.
 pub fn parse_ron<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T, SceneError> {
+    parse_ron_under(path, text, "")
+}
+
+/// [`parse_ron`] of the value of section `section` (the scene's text with the rest blanked):
+/// the fields its errors name start with the section's key.
+pub fn parse_ron_under<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    text: &str,
+    section: &str,
+) -> Result<T, SceneError> {
     let options = ron_options();
+    let under = |path: &str| match (section, path) {
+        ("", p) => p.to_owned(),
+        (s, "") => s.to_owned(),
+        (s, p) => format!("{s}.{p}"),
+    };
     let spanned = |e: ron::error::SpannedError, field: String| {
         let (line, column) = where_to_fix(text, &e);
         SceneError {
@@ -1108,11 +1091,12 @@ pub fn parse_ron<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Res
         // A syntax error has no field yet: its path ends in `?`, and the place is given as the
         // value it is in.
         let path = e.path().to_string();
+        let path = if path == "." { String::new() } else { path };
         let field = match path.strip_suffix(".?").or(path.strip_suffix('?')) {
-            _ if path == "." || path.is_empty() => String::new(),
-            Some("") => String::new(),
-            Some(within) => format!("in {within}: "),
-            None => format!("{path}: "),
+            _ if path.is_empty() && section.is_empty() => String::new(),
+            Some("") if section.is_empty() => String::new(),
+            Some(within) => format!("in {}: ", under(within)),
+            None => format!("{}: ", under(&path)),
         };
         let inner = e.into_inner();
         spanned(de.span_error(inner), field)

@@ -7,19 +7,13 @@ use rockcut_systems::packing::{measure, pack, Packing, PackingStats};
 use rockcut_systems::params::{ContactLaw, Materials};
 use rockcut_systems::particles::Particles;
 use rockcut_systems::simulation::bond_range;
-use rockcut_systems::softening::BondSofteningPhysics;
 use rockcut_systems::walls::Wall;
 use rockcut_systems::{bonds::Bonds, AssemblySetup, Simulation};
 
-use crate::scene::element_tools::element_physics;
-use crate::scene::energy_section::energy_physics;
-use crate::scene::fracture_section::softening_physics;
-use crate::scene::heat_section::heat_plugin;
 use crate::scene::packing_file::SpecimenPacking;
 use crate::scene::supports_section::support_physics;
 use crate::scene::tool_build::build_tool;
 use crate::scene::tool_frame::ToolFrame;
-use crate::scene::wear_section::wear_plugin;
 use crate::scene::{DtSpec, EndSpec, MotionSpec, Restitution, SceneError, SceneFile};
 use rockcut_systems::supports::SupportPhysics;
 
@@ -35,30 +29,10 @@ pub struct Prepared {
     /// Steps the scene asks for.
     pub steps: u64,
     pub material_names: Vec<String>,
-    /// The bond plugins its materials ask for.
-    pub bond_plugins: BondPlugins,
+    /// Bond moments, when a material has `moments` (they set the critical time step).
+    pub bond_moments: Option<BondMomentPhysics>,
     /// The supports plugin, when the scene has supports.
     pub supports: Option<SupportPhysics>,
-}
-
-/// The bond plugins a scene's materials ask for.
-pub struct BondPlugins {
-    /// Bond moments, when a material has `moments`.
-    pub moments: Option<BondMomentPhysics>,
-    /// Softening bonds, when a material has a `fracture` energy.
-    pub softening: Option<BondSofteningPhysics>,
-}
-
-/// The simulation of `setup` with the bond physics its materials ask for.
-fn simulation(setup: AssemblySetup, bond_plugins: BondPlugins) -> Simulation {
-    let mut sim = Simulation::new(setup);
-    if let Some(moments) = bond_plugins.moments {
-        sim.add_physics(moments);
-    }
-    if let Some(softening) = bond_plugins.softening {
-        sim.add_physics(softening);
-    }
-    sim
 }
 
 /// The scene's rock packed and bonded, its supports, walls and tools built and its time step
@@ -121,10 +95,7 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
         critical_dt,
         steps,
         material_names,
-        bond_plugins: BondPlugins {
-            moments: bond_moments,
-            softening: softening_physics(scene),
-        },
+        bond_moments,
         supports,
     })
 }
@@ -334,22 +305,14 @@ pub fn ready(file: &SceneFile) -> Result<Ready, SceneError> {
 /// The prepared scene's simulation with the physics its sections ask for; refusals (a tool
 /// material file unread, a thermal lattice or a wear refinement too large) name their place.
 pub fn with_physics(file: &SceneFile, prepared: Prepared) -> Result<Ready, SceneError> {
-    let mut sim = simulation(prepared.setup, prepared.bond_plugins);
+    let mut sim = Simulation::new(prepared.setup);
+    if let Some(moments) = prepared.bond_moments {
+        sim.add_physics(moments);
+    }
     if let Some(supports) = prepared.supports {
         sim.add_physics(supports);
     }
-    if let Some(energy) = energy_physics(&file.scene) {
-        sim.add_physics(energy);
-    }
-    if let Some(elements) = element_physics(file, &sim)? {
-        sim.add_physics(elements);
-    }
-    if let Some(heat) = heat_plugin(file, &sim)? {
-        sim.add_physics(heat);
-    }
-    if let Some(wear) = wear_plugin(file, &sim)? {
-        sim.add_physics(wear);
-    }
+    crate::physics::registry::build_all(file, &mut sim)?;
     Ok(Ready {
         sim,
         tool_frames: prepared.tool_frames,

@@ -3,6 +3,7 @@
 //! each, and how the viewer draws them. Without the section the rock is a free body.
 
 use std::ops::Range;
+use std::sync::Arc;
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -11,10 +12,53 @@ use bevy_ecs::prelude::*;
 use rockcut_systems::params::{Dimension, SimClock};
 use rockcut_systems::particles::Particles;
 use rockcut_systems::supports::{Support, SupportLoad, SupportOrder, SupportPhysics};
+use rockcut_systems::{Simulation, Stage};
 
-use crate::run::output::WallSeries;
+use crate::physics::{AppPhysics, SummaryEntry};
+use crate::run::output::{ForceHistory, WallSeries};
 use crate::scene::{Positive, SceneError, SceneFile};
 use crate::view::rerun_log::RerunLogger;
+
+/// The supports' checks, summary entry and viewer; their plugin is built with the rock they
+/// hold ([`support_physics`]), and their reactions are recorded with the forces.
+pub struct Supports;
+
+impl AppPhysics for Supports {
+    fn name(&self) -> &'static str {
+        "supports"
+    }
+
+    fn check(&self, file: &SceneFile) -> Result<(), SceneError> {
+        check_supports(file)
+    }
+
+    fn summary(&self, sim: &Simulation) -> Option<Arc<dyn SummaryEntry>> {
+        support_summaries(sim).map(|s| Arc::new(s) as _)
+    }
+
+    fn log_to_rerun(&self, sim: &mut Simulation) {
+        sim.schedule
+            .add_systems(log_supports_to_rerun.in_set(Stage::Output));
+    }
+}
+
+/// What the summary says of each support, from its reaction history; `None` without supports.
+fn support_summaries(sim: &Simulation) -> Option<Vec<SupportSummary>> {
+    let order = sim.world.get_resource::<SupportOrder>()?;
+    let series = &sim.world.get_resource::<ForceHistory>()?.supports;
+    order
+        .0
+        .iter()
+        .zip(series)
+        .filter_map(|(&e, s)| {
+            let entity = sim.world.entity(e);
+            let support = entity.get::<Support>()?;
+            let work = entity.get::<SupportLoad>().map_or(0.0, |l| l.work);
+            Some(SupportSummary::of(s, support, work))
+        })
+        .collect::<Vec<_>>()
+        .into()
+}
 
 /// One support of a scene.
 #[derive(Clone, Debug, Deserialize)]
@@ -104,7 +148,7 @@ fn select(region: &SupportRegion, p: &Particles, specimens: &[Range<usize>]) -> 
 
 /// The value checks of the section (names, finite vectors, boxes, specimen numbers);
 /// [`SceneFile::parse`] runs them.
-pub fn check_supports(file: &SceneFile) -> Result<(), SceneError> {
+fn check_supports(file: &SceneFile) -> Result<(), SceneError> {
     let scene = &file.scene;
     let taken: Vec<&str> = scene
         .walls

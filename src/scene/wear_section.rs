@@ -6,14 +6,108 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
+use std::sync::Arc;
 
+use bevy_ecs::prelude::*;
 use serde::Deserialize;
 
-use rockcut_systems::wear::{ReshapeRule, ToolWearMaterials, WearParameters, WearPlugin};
-use rockcut_systems::Simulation;
+use rockcut_systems::tool_geometry::ToolSurface;
+use rockcut_systems::wear::{ReshapeRule, ToolWear, ToolWearMaterials, WearParameters, WearPlugin};
+use rockcut_systems::{Simulation, Stage};
+
+use crate::physics::{parse_section, AppPhysics, SceneSection, SectionParser, SummaryEntry};
+use crate::run::csv_log::Logs;
+use crate::run::wear_output::{record_wear, worn_tool_files, WearHistory};
+use crate::run::wear_summary::WearSummary;
+use crate::scene::heat_section::HeatSection;
 
 use crate::scene::tool_material::{TipSpec, ToolMaterial};
 use crate::scene::{Positive, SceneError, SceneFile, UnitFraction};
+
+/// The wear model's application side: the `wear` section, the wear histories, plots and worn
+/// tools, and the summary's `wear` entry.
+pub struct Wear;
+
+impl AppPhysics for Wear {
+    fn name(&self) -> &'static str {
+        WearSection::KEY
+    }
+
+    fn section(&self) -> Option<SectionParser> {
+        Some(parse_section::<WearSection>)
+    }
+
+    fn check(&self, file: &SceneFile) -> Result<(), SceneError> {
+        check(file)
+    }
+
+    fn build(&self, file: &SceneFile, sim: &mut Simulation) -> Result<(), SceneError> {
+        if let Some(wear) = wear_plugin(file, sim)? {
+            sim.add_physics(wear);
+        }
+        Ok(())
+    }
+
+    fn record(&self, file: &SceneFile, sim: &mut Simulation) {
+        if file.scene.section::<WearSection>().is_none() {
+            return;
+        }
+        let interval = file.scene.output.force_interval;
+        sim.world.insert_resource(WearHistory::new(interval));
+        sim.save_resource::<WearHistory>();
+        sim.schedule.add_systems(record_wear.in_set(Stage::Output));
+    }
+
+    fn logs<'w>(&self, world: &'w mut World) -> Logs<'w> {
+        match world.get_resource_mut::<WearHistory>() {
+            Some(history) => history.into_inner().logs(),
+            None => Vec::new(),
+        }
+    }
+
+    fn series_files(&self, sim: &Simulation) -> Vec<(String, Vec<u8>)> {
+        let history = sim.world.get_resource::<WearHistory>();
+        history.map_or(Vec::new(), WearHistory::plots)
+    }
+
+    fn step_files(&self, file: &SceneFile, sim: &Simulation) -> Vec<(String, Vec<u8>)> {
+        let every = file
+            .scene
+            .section::<WearSection>()
+            .and_then(|w| w.export_interval);
+        let step = sim.clock().step;
+        match every {
+            Some(n) if step.is_multiple_of(n) => {
+                worn_tool_files(sim, &format!("_{step:08}"), false)
+            }
+            _ => Vec::new(),
+        }
+    }
+
+    fn end_files(&self, sim: &Simulation) -> Vec<(String, Vec<u8>)> {
+        worn_tool_files(sim, "", true)
+    }
+
+    fn summary(&self, sim: &Simulation) -> Option<Arc<dyn SummaryEntry>> {
+        WearSummary::of(sim).map(|s| Arc::new(s) as _)
+    }
+
+    /// The wear depth at each vertex.
+    fn vtk_tool_fields(
+        &self,
+        tool: EntityRef,
+        _surface: &ToolSurface,
+    ) -> Vec<(&'static str, Vec<f64>)> {
+        match tool.get::<ToolWear>() {
+            Some(wear) => vec![("wear_depth", wear.depth.clone())],
+            None => Vec::new(),
+        }
+    }
+}
+
+impl SceneSection for WearSection {
+    const KEY: &'static str = "wear";
+}
 
 /// The scene's `wear` section.
 #[derive(Clone, Debug, Deserialize)]
@@ -101,9 +195,9 @@ pub struct ToolWearSpec {
 }
 
 /// Checks the scene's `wear` section against its tools (when it has one).
-pub fn check(file: &SceneFile) -> Result<(), SceneError> {
+fn check(file: &SceneFile) -> Result<(), SceneError> {
     let scene = &file.scene;
-    let Some(wear) = &scene.wear else {
+    let Some(wear) = scene.section::<WearSection>() else {
         return Ok(());
     };
     let at = |message: String| file.error_at("wear", 0, message);
@@ -127,8 +221,7 @@ pub fn check(file: &SceneFile) -> Result<(), SceneError> {
     }
     for t in &scene.tools {
         let from_heat = scene
-            .heat
-            .as_ref()
+            .section::<HeatSection>()
             .is_some_and(|h| h.tools.contains_key(&t.name));
         if !wear.tools.contains_key(&t.name) && !from_heat {
             return Err(at(format!(
@@ -147,7 +240,7 @@ pub fn check(file: &SceneFile) -> Result<(), SceneError> {
 
 /// The wear model of a scene, for `sim` built from it; `None` without a `wear` section.
 pub fn wear_plugin(file: &SceneFile, sim: &Simulation) -> Result<Option<WearPlugin>, SceneError> {
-    let Some(wear) = &file.scene.wear else {
+    let Some(wear) = file.scene.section::<WearSection>() else {
         return Ok(None);
     };
     let dir = file.path.parent().unwrap_or(Path::new("."));
@@ -155,7 +248,7 @@ pub fn wear_plugin(file: &SceneFile, sim: &Simulation) -> Result<Option<WearPlug
     for (tool, _, _) in sim.tools() {
         let name = &tool.name;
         let at = |message: String| file.error_at(&format!("\"{name}\""), 0, message);
-        let (material, tip) = match (wear.tools.get(name), &file.scene.heat) {
+        let (material, tip) = match (wear.tools.get(name), file.scene.section::<HeatSection>()) {
             (Some(spec), _) => (spec.material.clone(), spec.tip.clone()),
             (None, Some(heat)) => {
                 let spec = &heat.tools[name];

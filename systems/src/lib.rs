@@ -26,6 +26,7 @@ pub mod params;
 pub mod particles;
 pub mod plugin;
 pub mod rng;
+pub mod rolling_resistance;
 pub mod simulation;
 pub mod softening;
 pub mod stages;

@@ -1,56 +1,12 @@
 //! A new physics is a plugin: its parameter, its per-particle state and its system registered
-//! in one place (docs/design.md's rolling-resistance example, run here as written there).
+//! in one place (docs/design.md's rolling-resistance example, `rockcut_systems::rolling_resistance`).
 
 mod common;
 
-use bevy_ecs::prelude::*;
 use common::*;
 use glam::DVec3;
-use rockcut_systems::params::{Dimension, SimClock};
-use rockcut_systems::{particles::Particles, Physics, Simulation, Stage};
-
-/// A linear rolling-resistance torque T = −c·ω on every particle, and the energy it has taken
-/// from each.
-pub struct RollingResistance {
-    /// c (N·m·s)
-    pub coefficient: f64,
-}
-
-#[derive(Resource)]
-struct RollingCoefficient(f64);
-
-/// Energy dissipated by rolling resistance, per particle (J).
-#[derive(Component)]
-pub struct RollingDissipation(pub Vec<f64>);
-
-impl Physics for RollingResistance {
-    fn build(self, sim: &mut Simulation) {
-        let n = sim.particles().len();
-        let assembly = sim.assembly();
-        sim.world
-            .entity_mut(assembly)
-            .insert(RollingDissipation(vec![0.0; n]));
-        sim.world
-            .insert_resource(RollingCoefficient(self.coefficient));
-        sim.schedule
-            .add_systems(rolling_resistance.in_set(Stage::Forces));
-    }
-}
-
-fn rolling_resistance(
-    c: Res<RollingCoefficient>,
-    clock: Res<SimClock>,
-    mut assembly: Query<(&mut Particles, &mut RollingDissipation)>,
-) {
-    for (mut p, mut lost) in &mut assembly {
-        let p = &mut *p;
-        let torques = p.torque.iter_mut().zip(&p.angular_velocity);
-        for ((t, w), e) in torques.zip(&mut lost.0) {
-            *t -= c.0 * *w;
-            *e += c.0 * w.length_squared() * clock.dt;
-        }
-    }
-}
+use rockcut_systems::params::Dimension;
+use rockcut_systems::rolling_resistance::{RollingDissipation, RollingResistance};
 
 #[test]
 fn a_physics_plugin_acts_on_the_particles_and_keeps_its_own_state() {
