@@ -20,6 +20,7 @@ use rockcut_systems::Simulation;
 
 use crate::run::csv_log::Logs;
 use crate::scene::{SceneError, SceneFile};
+use crate::view::report_kit::ReportRun;
 
 pub mod registry;
 pub mod rolling_resistance;
@@ -93,6 +94,11 @@ pub trait AppPhysics: Sync {
         _surface: &ToolSurface,
     ) -> Vec<(&'static str, Vec<f64>)> {
         Vec::new()
+    }
+
+    /// Its section of `rockcut report`, from the run folder's summary and files.
+    fn report(&self, _run: &ReportRun) -> String {
+        String::new()
     }
 
     /// Adds its Rerun logging systems to a run that streams.

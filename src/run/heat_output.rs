@@ -13,7 +13,12 @@ use rockcut_systems::Simulation;
 
 use crate::run::csv_log::{header, CsvLog, Logs};
 use crate::run::horizon_output::{Horizons, ToolHorizonSummary};
+use crate::run::summary_figures::HorizonFigures;
 use crate::view::plot::{LinePlot, Series};
+use crate::view::report_kit::{
+    figure, level, num, or_nan, series, table, time_span, Columns, ReportRun, BLUE, GREY, ORANGE,
+    RED,
+};
 
 /// One tool's temperature history: rows of t (s), peak, capacity-weighted mean and the peak
 /// of the nodes its contacts heated in that step (°C; NaN when nothing touched it), and the heat
@@ -232,5 +237,181 @@ impl HeatSummary {
                     h.0.iter().map(|t| t.summary.clone()).collect()
                 }),
         })
+    }
+}
+
+/// The report's temperatures: the tools' and the rock's, the heat balance, the histories and
+/// each tool's thermal horizon.
+impl ReportRun {
+    pub(crate) fn temperatures(&self) -> String {
+        let Some(heat) = &self.figures.heat else {
+            return String::new();
+        };
+        let mut html = String::from("<h2>Temperatures</h2>\n");
+        let band = self.figures.reference.as_ref().and_then(|r| r.tool_peak_c);
+        let mut rows = vec![
+            (
+                "peak tool temperature".into(),
+                num(or_nan(heat.tool_peak_c), "°C"),
+            ),
+            (
+                "peak rock temperature".into(),
+                num(or_nan(heat.rock_peak_c), "°C"),
+            ),
+            (
+                "friction heat generated".into(),
+                num(or_nan(heat.generated_j), "J"),
+            ),
+            (
+                "of it into the tools".into(),
+                num(or_nan(heat.tool_contacts_j), "J"),
+            ),
+            (
+                "energy balance error".into(),
+                num(or_nan(heat.balance_error), ""),
+            ),
+        ];
+        if let Some((lo, hi)) = band {
+            rows.push((
+                "reference peak tool temperature".into(),
+                format!("{lo}–{hi} °C"),
+            ));
+        }
+        for t in &heat.tools {
+            let at = t.hottest_node_m.map_or(String::new(), |p| {
+                let mm = p.map(|v| format!("{:.1}", or_nan(v) * 1e3));
+                format!(" at ({}) mm, body frame", mm.join(", "))
+            });
+            rows.push((
+                format!("tool {} hottest node", t.name),
+                format!("{}{at}", num(or_nan(t.peak_c), "°C")),
+            ));
+        }
+        html.push_str(&table(&rows));
+        html.push_str(&self.temperature_plots(band));
+        html.push_str(&self.horizons(&heat.horizon, band));
+        html
+    }
+
+    /// Each tool's thermal horizon (`heat.horizon`): its operating temperature after minutes of
+    /// cutting beside the reference band, and the wear rate at it.
+    fn horizons(&self, horizons: &[HorizonFigures], band: Option<(f64, f64)>) -> String {
+        let mut html = String::new();
+        for h in horizons {
+            let name = h.name.as_str();
+            let duty = h.duty_s.map_or("always engaged".into(), |(on, off)| {
+                format!("{:.3} s engaged, {:.3} s free", or_nan(on), or_nan(off))
+            });
+            let steady = match h.steady_at_s {
+                Some(t) => format!(
+                    "steady after {t:.0} s (90 % after {:.0} s)",
+                    or_nan(h.time_to_90_s)
+                ),
+                None => "not steady at the end".into(),
+            };
+            let mut rows = vec![
+                ("duration of cutting".into(), num(or_nan(h.duration_s), "s")),
+                ("duty".into(), duty),
+                (
+                    "heat input while engaged".into(),
+                    format!(
+                        "{} (the mean over the {})",
+                        num(
+                            or_nan(h.engaged_power_w),
+                            if self.per_metre() { "W/m" } else { "W" }
+                        ),
+                        h.input_averaged_over
+                    ),
+                ),
+                (
+                    "peak after 60 s".into(),
+                    num(or_nan(h.peak_at_60_s_c), "°C"),
+                ),
+                (
+                    "peak after 300 s".into(),
+                    num(or_nan(h.peak_at_300_s_c), "°C"),
+                ),
+                ("peak of the last cycle".into(), num(or_nan(h.peak_c), "°C")),
+                ("state".into(), steady),
+            ];
+            if let Some((lo, hi)) = band {
+                rows.push(("reference".into(), format!("{lo}–{hi} °C")));
+            }
+            if let Some(w) = &h.wear {
+                rows.push((
+                    "wear at the operating temperature".into(),
+                    format!(
+                        "×{:.3} of the cut's rate ({:.0} °C against {:.0} °C at the worn surface)",
+                        or_nan(w.softening_factor),
+                        or_nan(w.operating_temperature_c),
+                        or_nan(w.cut_temperature_c)
+                    ),
+                ));
+            }
+            html.push_str(&format!("<h3>Tool {name}: thermal horizon</h3>\n"));
+            html.push_str(&table(&rows));
+            if let Some(plot) = self.horizon_plot(name, band) {
+                html.push_str(&figure(
+                    plot.svg(),
+                    "The tool's thermal body continued alone under the cut's mean heat input in its duty cycle.",
+                ));
+            }
+        }
+        html
+    }
+
+    fn horizon_plot(&self, name: &str, band: Option<(f64, f64)>) -> Option<LinePlot> {
+        let c = Columns::read(&self.dir.join(format!("temperature_{name}_horizon.csv")))?;
+        let mut lines = vec![
+            series("peak", c.points("t", "peak_c", (1.0, 1.0)), RED),
+            series("mean", c.points("t", "mean_c", (1.0, 1.0)), BLUE),
+        ];
+        let span = time_span(&lines[0].points);
+        if let Some((lo, hi)) = band {
+            lines.push(level("reference range", lo, span, GREY));
+            lines.push(level("", hi, span, GREY));
+        }
+        Some(LinePlot {
+            title: format!("tool {name}: thermal horizon"),
+            x_label: "time of cutting (s)".into(),
+            y_label: "temperature (°C)".into(),
+            series: lines,
+        })
+    }
+
+    /// Each tool's temperature history, beside the reference band `band` (°C) where there is one.
+    fn temperature_plots(&self, band: Option<(f64, f64)>) -> String {
+        let mut html = String::new();
+        for tool in &self.figures.tools {
+            let name = tool.name.as_str();
+            let Some(c) = Columns::read(&self.dir.join(format!("temperature_{name}.csv"))) else {
+                continue;
+            };
+            let mut lines = vec![
+                series("peak", c.points("t", "peak_c", (1e3, 1.0)), RED),
+                series(
+                    "contact surface peak",
+                    c.points("t", "contact_peak_c", (1e3, 1.0)),
+                    ORANGE,
+                ),
+                series("mean", c.points("t", "mean_c", (1e3, 1.0)), BLUE),
+            ];
+            let span = time_span(&lines[0].points);
+            if let Some((lo, hi)) = band {
+                lines.push(level("reference range", lo, span, GREY));
+                lines.push(level("", hi, span, GREY));
+            }
+            let plot = LinePlot {
+                title: format!("tool {name}: temperature"),
+                x_label: "time (ms)".into(),
+                y_label: "temperature (°C)".into(),
+                series: lines,
+            };
+            html.push_str(&figure(
+                plot.svg(),
+                "Hottest tool node, hottest node touching the rock, and mean.",
+            ));
+        }
+        html
     }
 }

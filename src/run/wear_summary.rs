@@ -1,9 +1,12 @@
 //! The `wear` part of the run summary: per tool the worn volume, the reshaping's counts and
 //! checks, the worn volume per metre of cut, a disc's radial wear and where on the tool the wear
-//! lies; for a tool made of elements, what its elements lost.
+//! lies; for a tool made of elements, what its elements lost. And the report's wear section.
+
+use std::fmt::Write as _;
 
 use bevy_ecs::prelude::*;
 use glam::DVec3;
+use plotters::prelude::*;
 use serde::Serialize;
 
 use rockcut_systems::heat::ToolThermal;
@@ -16,7 +19,12 @@ use rockcut_systems::wear::{
 use rockcut_systems::Simulation;
 
 use crate::run::element_output::element_wear;
+use crate::run::summary_figures::ToolWearFigures;
 use crate::run::wear_output::WearHistory;
+use crate::view::plot::{svg_of, LinePlot};
+use crate::view::report_kit::{
+    escape, figure, img, num, or_nan, ramp, series, table, Columns, ReportRun, PURPLE, RED,
+};
 
 /// One tool's wear in `summary.json`.
 #[derive(Clone, Debug, Serialize)]
@@ -256,4 +264,213 @@ pub fn element_tool_summary(sim: &Simulation, e: Entity) -> Option<ToolWearSumma
         radial_wear_m: None,
         pattern: None,
     })
+}
+
+/// The report's wear section: each tool's worn volume, depth, pattern and wear map.
+impl ReportRun {
+    pub(crate) fn wear(&self) -> String {
+        let Some(wear) = &self.figures.wear else {
+            return String::new();
+        };
+        let mut html = String::from("<h2>Wear</h2>\n");
+        // 2D volumes are per metre of thickness: areas of the section.
+        let (scale, worn, unit) = if self.per_metre() {
+            (1e6, "worn area of the section", "mm²")
+        } else {
+            (1e9, "worn volume", "mm³")
+        };
+        html.push_str(&table(&[
+            (
+                "wear acceleration".into(),
+                num(or_nan(wear.acceleration), "×"),
+            ),
+            (worn.into(), num(or_nan(wear.worn_volume_m3) * scale, unit)),
+            (
+                "deepest wear".into(),
+                num(or_nan(wear.max_depth_m) * 1e3, "mm"),
+            ),
+        ]));
+        for tool in &self.figures.tools {
+            let name = tool.name.as_str();
+            if let Some(worn) = wear.tools.iter().find(|t| t.name == name) {
+                html.push_str(&self.wear_figures(worn));
+            }
+            if let Some(c) = Columns::read(&self.dir.join(format!("wear_{name}.csv"))) {
+                let plot = LinePlot {
+                    title: format!("tool {name}: wear"),
+                    x_label: "time (ms)".into(),
+                    y_label: format!("{worn} ({unit}), deepest wear (mm)"),
+                    series: vec![
+                        series(
+                            &format!("{worn} ({unit})"),
+                            c.points("t", "worn_volume_m3", (1e3, scale)),
+                            RED,
+                        ),
+                        series(
+                            "deepest wear (mm)",
+                            c.points("t", "max_depth_m", (1e3, 1e3)),
+                            PURPLE,
+                        ),
+                    ],
+                };
+                html.push_str(&figure(plot.svg(), "Worn volume (Archard, eq. 5, times the acceleration) and the deepest recession of the surface."));
+            }
+            if let Some(c) = Columns::read(&self.dir.join(format!("wear_depth_{name}.csv"))) {
+                html.push_str(&figure(wear_map(name, &c), "Wear map: the vertices of the worn surface around the wear, coloured by how far they have receded (body frame, seen along the axis of least extent)."));
+            }
+            if let Ok(png) = std::fs::read(self.dir.join(format!("wear_profile_{name}.png"))) {
+                html.push_str(&figure(
+                    img(&png),
+                    "Initial and worn profile through the deepest wear, to scale.",
+                ));
+            }
+        }
+        html
+    }
+
+    /// One tool's wear per metre of cut, its radial wear and where its wear lies, beside the
+    /// reference's figures.
+    fn wear_figures(&self, tool: &ToolWearFigures) -> String {
+        let name = &tool.name;
+        let reference = self.figures.reference.as_ref();
+        let mut rows = Vec::new();
+        if let Some(l) = tool.cut_length_m {
+            rows.push((
+                format!("tool {name}: length of cut since the first wear"),
+                num(l * 1e3, "mm"),
+            ));
+        }
+        if let Some(rate) = tool.worn_volume_per_m_m3 {
+            let unit = if self.per_metre() { "mm²/m" } else { "mm³/m" };
+            let mut value = num(rate * 1e9, unit);
+            if let Some((lo, hi)) = reference.and_then(|r| r.worn_volume_per_m_m3) {
+                let _ = write!(
+                    value,
+                    " (reference {}–{})",
+                    num(lo * 1e9, ""),
+                    num(hi * 1e9, unit)
+                );
+            }
+            rows.push((
+                format!("tool {name}: worn per metre of cut, real time"),
+                value,
+            ));
+        }
+        if let Some(r) = tool.radial_wear_m {
+            rows.push((
+                format!("tool {name}: radial wear (accelerated)"),
+                num(r * 1e3, "mm"),
+            ));
+        }
+        let pattern = tool.pattern.as_ref();
+        if let Some((area, p)) = pattern.and_then(|p| Some((p.worn_area_m2?, p))) {
+            let visible = or_nan(p.visible_depth_m) * 1e3;
+            rows.push((
+                format!(
+                    "tool {name}: worn area (deeper than {})",
+                    num(visible, "mm")
+                ),
+                num(area * 1e6, if self.per_metre() { "mm" } else { "mm²" }),
+            ));
+            // Where a pick wears: from its apex, the body origin (a rim's wear goes round it).
+            if tool.radial_wear_m.is_none() {
+                let c = p.centroid_m.map(|v| or_nan(v) * 1e3);
+                rows.push((
+                    format!("tool {name}: centroid of the wear (body frame: x cutting direction, y away from the rock)"),
+                    format!("({}, {}, {}) mm", num(c[0], ""), num(c[1], ""), num(c[2], "")),
+                ));
+                rows.push((
+                    format!("tool {name}: the wear reaches from the body origin (a pick's apex)"),
+                    num(or_nan(p.farthest_m) * 1e3, "mm"),
+                ));
+            }
+        }
+        let mut html = table(&rows);
+        if let Some(text) = reference.and_then(|r| r.wear_pattern.as_deref()) {
+            let _ = writeln!(html, "<p>Reference wear pattern: {}</p>", escape(text));
+        }
+        html
+    }
+}
+
+/// The wear map as SVG: the surface's vertices projected along the body axis of least extent.
+fn wear_map(name: &str, c: &Columns) -> String {
+    let cols = ["x_m", "y_m", "z_m"].map(|k| c.column(k).unwrap_or_default());
+    let depth = c.column("depth_m").unwrap_or_default();
+    let extent = |v: &Vec<f64>| {
+        v.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            - v.iter().cloned().fold(f64::INFINITY, f64::min)
+    };
+    let mut axes = [0usize, 1, 2];
+    axes.sort_by(|&a, &b| extent(&cols[b]).total_cmp(&extent(&cols[a])));
+    let (u, v) = (axes[0].min(axes[1]), axes[0].max(axes[1]));
+    let deepest = depth
+        .iter()
+        .cloned()
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
+    let pts: Vec<(f64, f64, f64)> = (0..depth.len())
+        .map(|i| (cols[u][i] * 1e3, cols[v][i] * 1e3, depth[i]))
+        .collect();
+    // Framed on the worn vertices (a disc's worn arc, a pick's tip), with the unworn surface
+    // around them; the whole surface when nothing has worn.
+    let visible = VISIBLE_DEPTH * deepest;
+    let worn: Vec<&(f64, f64, f64)> = pts.iter().filter(|p| p.2 > visible).collect();
+    let framed: Vec<&(f64, f64, f64)> = if worn.is_empty() {
+        pts.iter().collect()
+    } else {
+        worn
+    };
+    let bounds = |k: usize| {
+        let vals = framed.iter().map(|p| if k == 0 { p.0 } else { p.1 });
+        let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+        let pad = 0.25 * (hi - lo).max(1e-3);
+        (lo - pad)..(hi + pad)
+    };
+    let names = ["x", "y", "z"];
+    svg_of(
+        crate::view::plot::WIDTH,
+        crate::view::plot::HEIGHT,
+        |area| {
+            let drawn = (|| -> Result<(), DrawingAreaErrorKind<_>> {
+                area.fill(&WHITE)?;
+                let mut chart = ChartBuilder::on(&area)
+                    .caption(
+                        format!("tool {name}: wear depth, deepest {:.3} mm", deepest * 1e3),
+                        ("sans-serif", 20),
+                    )
+                    .margin(12)
+                    .x_label_area_size(60)
+                    .y_label_area_size(90)
+                    .build_cartesian_2d(bounds(0), bounds(1))?;
+                chart
+                    .configure_mesh()
+                    .x_desc(format!("{} (mm, body frame)", names[u]))
+                    .y_desc(format!("{} (mm)", names[v]))
+                    .label_style(("sans-serif", 15))
+                    .axis_desc_style(("sans-serif", 17))
+                    .light_line_style(WHITE)
+                    .draw()?;
+                let (xs, ys) = (bounds(0), bounds(1));
+                let mut sorted: Vec<(f64, f64, f64)> = pts
+                    .iter()
+                    .filter(|p| xs.contains(&p.0) && ys.contains(&p.1))
+                    .cloned()
+                    .collect();
+                sorted.sort_by(|a, b| a.2.total_cmp(&b.2));
+                chart.draw_series(sorted.iter().map(|&(x, y, d)| {
+                    let color = if d > 0.0 {
+                        ramp(d / deepest)
+                    } else {
+                        RGBColor(210, 210, 210)
+                    };
+                    Circle::new((x, y), if d > 0.0 { 3 } else { 1 }, color.filled())
+                }))?;
+                area.present()
+            })();
+            drawn.unwrap_or_else(|e| panic!("drawing the wear map into memory failed: {e:?}"));
+        },
+    )
 }

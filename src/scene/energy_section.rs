@@ -9,7 +9,13 @@ use rockcut_systems::energy::{EnergyLedger, EnergyPhysics, EnergyTerms};
 use rockcut_systems::Simulation;
 
 use crate::physics::{parse_section, AppPhysics, SceneSection, SectionParser, SummaryEntry};
+use crate::run::summary_figures::EnergyFigures;
 use crate::scene::{Scene, SceneError, SceneFile};
+use crate::view::plot::LinePlot;
+use crate::view::report_kit::{
+    decimate, figure, num, or_nan, series, table, Columns, ReportRun, BLUE, BROWN, GREEN, GREY,
+    MAX_POINTS, ORANGE, PURPLE, RED,
+};
 
 /// The energy ledger's application side.
 pub struct Energy;
@@ -36,6 +42,10 @@ impl AppPhysics for Energy {
 
     fn summary(&self, sim: &Simulation) -> Option<Arc<dyn SummaryEntry>> {
         EnergySummary::of(sim).map(|s| Arc::new(s) as _)
+    }
+
+    fn report(&self, run: &ReportRun) -> String {
+        run.energy()
     }
 }
 
@@ -161,5 +171,137 @@ impl EnergySummary {
                 0.0
             },
         })
+    }
+}
+
+/// One place the ledger's input went: its label, its column in energy.csv, its colour and the
+/// summary's figure (J).
+struct EnergyChannel {
+    label: &'static str,
+    column: &'static str,
+    color: [u8; 3],
+    joules: Option<f64>,
+}
+
+/// The ledger's channels, the dissipated ones first and the stored change last.
+fn energy_channels(e: &EnergyFigures) -> [EnergyChannel; 8] {
+    let t = &e.terms;
+    let channel = |label, column, color, joules| EnergyChannel {
+        label,
+        column,
+        color,
+        joules,
+    };
+    [
+        channel(
+            "friction rock–rock",
+            "friction_rock_rock",
+            BLUE,
+            t.friction_rock_rock,
+        ),
+        channel(
+            "friction rock–tool",
+            "friction_rock_tool",
+            ORANGE,
+            t.friction_rock_tool,
+        ),
+        channel(
+            "friction rock–wall",
+            "friction_rock_wall",
+            GREEN,
+            t.friction_rock_wall,
+        ),
+        channel("dashpots", "dashpots", PURPLE, t.dashpots),
+        channel("global damping", "global_damping", RED, t.global_damping),
+        channel("broken bonds", "broken_bonds", GREY, t.broken_bonds),
+        channel("fracture (softening bonds)", "fracture", BROWN, t.fracture),
+        channel(
+            "stored (change)",
+            "stored_change",
+            [0, 0, 0],
+            e.stored_change_j,
+        ),
+    ]
+}
+
+/// The input, each channel's share of it and the balance error.
+fn energy_table(e: &EnergyFigures, channels: &[EnergyChannel]) -> String {
+    let input = or_nan(e.input_j);
+    let share = |j: f64| {
+        if input > 0.0 {
+            format!("{} ({:.1} %)", num(j, "J"), 100.0 * j / input)
+        } else {
+            num(j, "J")
+        }
+    };
+    let mut rows: Vec<(String, String)> = vec![(
+        "input (tools, walls, supports, gravity)".into(),
+        num(input, "J"),
+    )];
+    for c in channels {
+        rows.push((c.label.into(), share(or_nan(c.joules))));
+    }
+    rows.push((
+        "balance error".into(),
+        format!(
+            "{} ({:.2e} of the work)",
+            num(or_nan(e.balance_error_j), "J"),
+            or_nan(e.balance_error_relative)
+        ),
+    ));
+    table(&rows)
+}
+
+/// The channels' histories stacked one on the other, beside the input.
+fn energy_plot(c: &Columns, channels: &[EnergyChannel]) -> String {
+    let t = c.column("t").unwrap_or_default();
+    let mut stack = vec![0.0; t.len()];
+    let mut lines = Vec::new();
+    for channel in channels {
+        let Some(values) = c.column(channel.column) else {
+            continue;
+        };
+        for (s, v) in stack.iter_mut().zip(values) {
+            *s += v;
+        }
+        let points: Vec<(f64, f64)> = t.iter().zip(&stack).map(|(a, b)| (a * 1e3, *b)).collect();
+        lines.push(series(
+            &format!("+ {}", channel.label),
+            decimate(&points, MAX_POINTS),
+            channel.color,
+        ));
+    }
+    lines.push(series(
+        "input",
+        c.points("t", "input", (1e3, 1.0)),
+        [0, 0, 0],
+    ));
+    let plot = LinePlot {
+        title: "where the work went".into(),
+        x_label: "time (ms)".into(),
+        y_label: "energy (J)".into(),
+        series: lines,
+    };
+    figure(plot.svg(), "Each curve adds one channel to those below it; the last stacked curve (stored change) should lie on the input: the gap is the balance error.")
+}
+
+/// The report's energy section: the ledger's table and its stacked channels.
+impl ReportRun {
+    /// The energy ledger: where the input went, as curves stacked one on the other (each the
+    /// sum of the channels below it, the top one the stored change plus everything
+    /// dissipated), beside the input; a table of the shares. Empty without a ledger.
+    pub(crate) fn energy(&self) -> String {
+        let Some(e) = &self.figures.energy else {
+            return String::new();
+        };
+        let Some(c) = Columns::read(&self.dir.join("energy.csv")) else {
+            return String::new();
+        };
+        let channels = energy_channels(e);
+        format!(
+            "<h2>Energy</h2>\n{}{}",
+            energy_table(e, &channels),
+            energy_plot(&c, &channels)
+        )
     }
 }

@@ -23,6 +23,7 @@ use crate::run::csv_log::Logs;
 use crate::run::heat_output::{record_temperatures, HeatSummary, TemperatureHistory};
 use crate::scene::tool_material::{TipSpec, ToolMaterial};
 use crate::scene::{NonNegative, Positive, SafetyFactor, SceneError, SceneFile, UnitFraction};
+use crate::view::report_kit::ReportRun;
 
 /// The thermal model's application side: the `heat` section, the temperature histories and
 /// plots, and the summary's `heat` entry.
@@ -94,6 +95,10 @@ impl AppPhysics for Heat {
         let vertices = surface.vertices.iter();
         let t = vertices.map(|&v| thermal.temperature[thermal.nearest_surface_node(v)]);
         vec![("temperature", t.collect())]
+    }
+
+    fn report(&self, run: &ReportRun) -> String {
+        run.temperatures()
     }
 }
 

@@ -17,6 +17,10 @@ use rockcut_systems::{Simulation, Stage};
 use crate::physics::{AppPhysics, SummaryEntry};
 use crate::run::output::{ForceHistory, WallSeries};
 use crate::scene::{Positive, SceneError, SceneFile};
+use crate::view::plot::LinePlot;
+use crate::view::report_kit::{
+    figure, num, or_nan, series, table, Columns, ReportRun, BLUE, GREEN, RED,
+};
 use crate::view::rerun_log::RerunLogger;
 
 /// The supports' checks, summary entry and viewer; their plugin is built with the rock they
@@ -39,6 +43,10 @@ impl AppPhysics for Supports {
     fn log_to_rerun(&self, sim: &mut Simulation) {
         sim.schedule
             .add_systems(log_supports_to_rerun.in_set(Stage::Output));
+    }
+
+    fn report(&self, run: &ReportRun) -> String {
+        run.supports()
     }
 }
 
@@ -316,5 +324,53 @@ pub fn log_supports_to_rerun(
             logger.check(result);
             logger.log_force_components(&support.name, load.force);
         }
+    }
+}
+
+/// The report's supports section.
+impl ReportRun {
+    /// Each support's reaction on the rock over the run; empty without supports.
+    pub(crate) fn supports(&self) -> String {
+        let list = &self.figures.supports;
+        if list.is_empty() {
+            return String::new();
+        }
+        let unit = if self.per_metre() { "kN/m" } else { "kN" };
+        let mut html = String::from("<h2>Supports</h2>\n");
+        for support in list {
+            let name = &support.name;
+            html.push_str(&table(&[
+                (
+                    format!("{name}: held particles"),
+                    num(support.particles as f64, ""),
+                ),
+                (
+                    format!("{name}: peak reaction"),
+                    num(or_nan(support.peak_force_n) * 1e-3, unit),
+                ),
+                (
+                    format!("{name}: work on the rock"),
+                    num(or_nan(support.work_j), "J"),
+                ),
+            ]));
+            let Some(c) = Columns::read(&self.dir.join(format!("forces_{name}.csv"))) else {
+                continue;
+            };
+            let mut lines = vec![
+                series("Rx", c.points("t", "fx", (1e3, 1e-3)), BLUE),
+                series("Ry", c.points("t", "fy", (1e3, 1e-3)), RED),
+            ];
+            if !self.per_metre() {
+                lines.push(series("Rz", c.points("t", "fz", (1e3, 1e-3)), GREEN));
+            }
+            let plot = LinePlot {
+                title: format!("support {name}: reaction on the rock"),
+                x_label: "time (ms)".into(),
+                y_label: format!("force ({unit})"),
+                series: lines,
+            };
+            html.push_str(&figure(plot.svg(), "The force the support exerts on the rock to hold its particles on their prescribed path, global axes."));
+        }
+        html
     }
 }

@@ -20,6 +20,7 @@ use crate::run::csv_log::Logs;
 use crate::run::wear_output::{record_wear, worn_tool_files, WearHistory};
 use crate::run::wear_summary::WearSummary;
 use crate::scene::heat_section::HeatSection;
+use crate::view::report_kit::ReportRun;
 
 use crate::scene::tool_material::{TipSpec, ToolMaterial};
 use crate::scene::{Positive, SceneError, SceneFile, UnitFraction};
@@ -102,6 +103,10 @@ impl AppPhysics for Wear {
             Some(wear) => vec![("wear_depth", wear.depth.clone())],
             None => Vec::new(),
         }
+    }
+
+    fn report(&self, run: &ReportRun) -> String {
+        run.wear()
     }
 }
 

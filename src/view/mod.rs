@@ -3,4 +3,5 @@
 pub mod plot;
 pub mod recording;
 pub mod report;
+pub mod report_kit;
 pub mod rerun_log;
