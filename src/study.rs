@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::AppError;
 use crate::files::write_files_into;
+use crate::physics::registry::REGISTRY;
 use crate::run::summary_figures::{SteadyFigures, SummaryFigures};
 use crate::scene::edit::Setting;
 use crate::scene::SceneFile;
@@ -422,13 +423,14 @@ pub struct Row {
     pub values: Vec<String>,
     /// `finished`, `interrupted` or `missing`.
     pub status: &'static str,
-    /// One per [`METRICS`] entry; `None` where the run has no such result.
+    /// One per [`metrics`] entry; `None` where the run has no such result.
     pub metrics: Vec<Option<f64>>,
 }
 
-/// The results tabulated and plotted: column name, plot axis label, and how it is read from a
-/// run's `summary.json` (sums and maxima over the scene's tools).
-pub const METRICS: [(&str, &str); 10] = [
+/// The cut's results tabulated and plotted: column name and plot axis label; they are read from
+/// a run's `summary.json` by [`metrics_of`] (sums and maxima over the scene's tools). Each
+/// physics adds its own after them (`AppPhysics::study_metrics`).
+const CUT_METRICS: [(&str, &str); 8] = [
     (
         "mean_cutting_force_n",
         "mean cutting force over the run (N)",
@@ -452,9 +454,14 @@ pub const METRICS: [(&str, &str); 10] = [
         "peak cutting force of the run (N)",
     ),
     ("specific_energy_mj_per_m3", "specific energy (MJ/m3)"),
-    ("tool_peak_c", "peak tool temperature (C)"),
-    ("worn_volume_mm3", "worn volume (mm3)"),
 ];
+
+/// Every result the study tabulates: the cut's, then each physics' (column, axis label).
+pub fn metrics() -> Vec<(&'static str, &'static str)> {
+    let physics = REGISTRY.iter().flat_map(|p| p.study_metrics());
+    let physics = physics.map(|m| (m.name, m.label));
+    CUT_METRICS.iter().copied().chain(physics).collect()
+}
 
 fn metrics_of(summary: &SummaryFigures) -> Vec<Option<f64>> {
     let cutting = || summary.components("cutting");
@@ -467,7 +474,7 @@ fn metrics_of(summary: &SummaryFigures) -> Vec<Option<f64>> {
     };
     let sum = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum());
     let max = |v: Vec<f64>| v.into_iter().reduce(f64::max);
-    vec![
+    let cut = [
         sum(cutting().filter_map(|c| c.run_mean_n).collect()),
         sum(steady("cutting", |s| s.mean_n)),
         // The tools' errors are independent: they add in quadrature.
@@ -481,13 +488,15 @@ fn metrics_of(summary: &SummaryFigures) -> Vec<Option<f64>> {
         max(steady("cutting", |s| s.lowpass_peak_n)),
         max(cutting().filter_map(|c| c.run_peak_n).collect()),
         summary.specific_energy_j_per_m3.map(|e| e / 1e6),
-        summary.heat.as_ref().and_then(|h| h.tool_peak_c),
-        summary
-            .wear
-            .as_ref()
-            .and_then(|w| w.worn_volume_m3)
-            .map(|v| v * 1e9),
-    ]
+    ];
+    let physics = REGISTRY.iter().flat_map(|p| p.study_metrics());
+    let read = physics.map(|m| {
+        (m.read)(summary).unwrap_or_else(|e| {
+            eprintln!("warning: {e}");
+            None
+        })
+    });
+    cut.into_iter().chain(read).collect()
 }
 
 /// Builds `study.csv` and one `study_<metric>.png` per result from the case folders.
@@ -516,7 +525,7 @@ pub fn collect(dir: &Path) -> Result<Table, AppError> {
                 status,
                 metrics: summary
                     .as_ref()
-                    .map_or(vec![None; METRICS.len()], metrics_of),
+                    .map_or(vec![None; metrics().len()], metrics_of),
             }
         })
         .collect();
@@ -525,7 +534,7 @@ pub fn collect(dir: &Path) -> Result<Table, AppError> {
         rows,
     };
     write_in(dir, "study.csv", &table.csv()?)?;
-    for (k, (name, _)) in METRICS.iter().enumerate() {
+    for (k, (name, _)) in metrics().iter().enumerate() {
         if table.rows.iter().any(|r| r.metrics[k].is_some()) {
             write_in(dir, &format!("study_{name}.png"), &table.plot(k).png())?;
         }
@@ -540,7 +549,7 @@ impl Table {
             .into_iter()
             .chain(self.fields.iter().map(String::as_str))
             .chain(["status"])
-            .chain(METRICS.iter().map(|(n, _)| *n))
+            .chain(metrics().iter().map(|(n, _)| *n))
             .collect();
         let io = |e: csv::Error| AppError(format!("cannot write the study table: {e}"));
         w.write_record(&header).map_err(io)?;
@@ -617,10 +626,11 @@ impl Table {
                     .join(", ")
             )
         };
+        let label = metrics()[k].1;
         LinePlot {
-            title: format!("{} against {}", METRICS[k].1, self.fields[0]),
+            title: format!("{label} against {}", self.fields[0]),
             x_label,
-            y_label: METRICS[k].1.into(),
+            y_label: label.into(),
             series: groups
                 .into_iter()
                 .enumerate()
@@ -641,7 +651,7 @@ impl Table {
         let mut header = vec!["case".to_owned()];
         header.extend(self.fields.iter().cloned());
         header.push("status".into());
-        header.extend(METRICS.iter().map(|(n, _)| n.to_string()));
+        header.extend(metrics().iter().map(|(n, _)| n.to_string()));
         let mut lines = vec![header];
         for r in &self.rows {
             let mut line = vec![r.case.clone()];

@@ -18,7 +18,9 @@ use serde::Serialize;
 use rockcut_systems::tool_geometry::ToolSurface;
 use rockcut_systems::Simulation;
 
+use crate::error::AppError;
 use crate::run::csv_log::Logs;
+use crate::run::summary_figures::SummaryFigures;
 use crate::scene::{SceneError, SceneFile};
 use crate::view::report_kit::ReportRun;
 
@@ -96,13 +98,26 @@ pub trait AppPhysics: Sync {
         Vec::new()
     }
 
+    /// The results of a run that a study tabulates and plots for it.
+    fn study_metrics(&self) -> Vec<StudyMetric> {
+        Vec::new()
+    }
+
     /// Its section of `rockcut report`, from the run folder's summary and files.
-    fn report(&self, _run: &ReportRun) -> String {
-        String::new()
+    fn report(&self, _run: &ReportRun) -> Result<String, AppError> {
+        Ok(String::new())
     }
 
     /// Adds its Rerun logging systems to a run that streams.
     fn log_to_rerun(&self, _sim: &mut Simulation) {}
+}
+
+/// A result of a run that a study tabulates and plots: its column, its axis label, and how it is
+/// read from the run's summary (`None` where the run has no such result).
+pub struct StudyMetric {
+    pub name: &'static str,
+    pub label: &'static str,
+    pub read: fn(&SummaryFigures) -> Result<Option<f64>, AppError>,
 }
 
 /// The [`SectionParser`] of `T`.

@@ -2,7 +2,7 @@
 //! and the `heat` part of the run summary with its energy balance.
 
 use bevy_ecs::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use rockcut_systems::heat::{
     balance_error, rock_peak, stored_heat, HeatLedger, Thermal, ToolThermal,
@@ -11,9 +11,10 @@ use rockcut_systems::params::SimClock;
 use rockcut_systems::tools::{Tool, ToolOrder};
 use rockcut_systems::Simulation;
 
+use crate::error::AppError;
 use crate::run::csv_log::{header, CsvLog, Logs};
 use crate::run::horizon_output::{Horizons, ToolHorizonSummary};
-use crate::run::summary_figures::HorizonFigures;
+use crate::run::summary_figures::present;
 use crate::view::plot::{LinePlot, Series};
 use crate::view::report_kit::{
     figure, level, num, or_nan, series, table, time_span, Columns, ReportRun, BLUE, GREY, ORANGE,
@@ -243,9 +244,9 @@ impl HeatSummary {
 /// The report's temperatures: the tools' and the rock's, the heat balance, the histories and
 /// each tool's thermal horizon.
 impl ReportRun {
-    pub(crate) fn temperatures(&self) -> String {
-        let Some(heat) = &self.figures.heat else {
-            return String::new();
+    pub(crate) fn temperatures(&self) -> Result<String, AppError> {
+        let Some(heat) = self.figures.entry::<HeatFigures>("heat")? else {
+            return Ok(String::new());
         };
         let mut html = String::from("<h2>Temperatures</h2>\n");
         let band = self.figures.reference.as_ref().and_then(|r| r.tool_peak_c);
@@ -290,7 +291,7 @@ impl ReportRun {
         html.push_str(&table(&rows));
         html.push_str(&self.temperature_plots(band));
         html.push_str(&self.horizons(&heat.horizon, band));
-        html
+        Ok(html)
     }
 
     /// Each tool's thermal horizon (`heat.horizon`): its operating temperature after minutes of
@@ -414,4 +415,72 @@ impl ReportRun {
         }
         html
     }
+}
+
+/// The thermal model's balance and temperatures ([`crate::run::heat_output::HeatSummary`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct HeatFigures {
+    #[serde(deserialize_with = "present")]
+    pub tool_peak_c: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub rock_peak_c: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub generated_j: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub tool_contacts_j: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub balance_error: Option<f64>,
+    pub tools: Vec<ToolHeatFigures>,
+    /// Left out of the file without `heat.horizon`.
+    #[serde(default)]
+    pub horizon: Vec<HorizonFigures>,
+}
+
+/// One tool's thermal body ([`crate::run::heat_output::ToolHeatSummary`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct ToolHeatFigures {
+    pub name: String,
+    #[serde(deserialize_with = "present")]
+    pub peak_c: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub hottest_node_m: Option<[Option<f64>; 3]>,
+}
+
+/// One tool's thermal horizon ([`crate::run::horizon_output::ToolHorizonSummary`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct HorizonFigures {
+    pub name: String,
+    #[serde(deserialize_with = "present")]
+    pub duration_s: Option<f64>,
+    /// Engaged and free seconds of the duty cycle; null when always engaged.
+    #[serde(deserialize_with = "present")]
+    pub duty_s: Option<(Option<f64>, Option<f64>)>,
+    #[serde(deserialize_with = "present")]
+    pub engaged_power_w: Option<f64>,
+    pub input_averaged_over: String,
+    #[serde(deserialize_with = "present")]
+    pub peak_c: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub peak_at_60_s_c: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub peak_at_300_s_c: Option<f64>,
+    /// Null when not steady at the end.
+    #[serde(deserialize_with = "present")]
+    pub steady_at_s: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub time_to_90_s: Option<f64>,
+    /// Null without a `wear` section.
+    #[serde(deserialize_with = "present")]
+    pub wear: Option<HotWearFigures>,
+}
+
+/// Wear at the horizon's temperature ([`crate::run::horizon_output::HotWear`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct HotWearFigures {
+    #[serde(deserialize_with = "present")]
+    pub softening_factor: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub operating_temperature_c: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub cut_temperature_c: Option<f64>,
 }

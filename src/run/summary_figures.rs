@@ -6,6 +6,7 @@
 
 use std::path::Path;
 
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Deserializer};
 
 use crate::error::AppError;
@@ -41,17 +42,12 @@ pub struct SummaryFigures {
     #[serde(deserialize_with = "present")]
     pub reference: Option<crate::scene::Reference>,
     pub fragments: FragmentFigures,
-    /// Absent without an `energy` section.
-    #[serde(default)]
-    pub energy: Option<EnergyFigures>,
     #[serde(deserialize_with = "present")]
     pub specific_energy_j_per_m3: Option<f64>,
-    /// Absent without a `heat` section.
-    #[serde(default)]
-    pub heat: Option<HeatFigures>,
-    /// Absent without a `wear` section.
-    #[serde(default)]
-    pub wear: Option<WearFigures>,
+    /// The rest of the summary, the physics' entries among it: each physics reads its own
+    /// ([`SummaryFigures::entry`]).
+    #[serde(flatten)]
+    pub rest: serde_json::Map<String, serde_json::Value>,
 }
 
 /// One tool's forces ([`crate::run::output::ToolForceSummary`]).
@@ -140,114 +136,6 @@ pub struct SteadyFigures {
     pub chip_cycles: u64,
 }
 
-/// The thermal model's balance and temperatures ([`crate::run::heat_output::HeatSummary`]).
-#[derive(Clone, Debug, Deserialize)]
-pub struct HeatFigures {
-    #[serde(deserialize_with = "present")]
-    pub tool_peak_c: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub rock_peak_c: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub generated_j: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub tool_contacts_j: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub balance_error: Option<f64>,
-    pub tools: Vec<ToolHeatFigures>,
-    /// Left out of the file without `heat.horizon`.
-    #[serde(default)]
-    pub horizon: Vec<HorizonFigures>,
-}
-
-/// One tool's thermal body ([`crate::run::heat_output::ToolHeatSummary`]).
-#[derive(Clone, Debug, Deserialize)]
-pub struct ToolHeatFigures {
-    pub name: String,
-    #[serde(deserialize_with = "present")]
-    pub peak_c: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub hottest_node_m: Option<[Option<f64>; 3]>,
-}
-
-/// One tool's thermal horizon ([`crate::run::horizon_output::ToolHorizonSummary`]).
-#[derive(Clone, Debug, Deserialize)]
-pub struct HorizonFigures {
-    pub name: String,
-    #[serde(deserialize_with = "present")]
-    pub duration_s: Option<f64>,
-    /// Engaged and free seconds of the duty cycle; null when always engaged.
-    #[serde(deserialize_with = "present")]
-    pub duty_s: Option<(Option<f64>, Option<f64>)>,
-    #[serde(deserialize_with = "present")]
-    pub engaged_power_w: Option<f64>,
-    pub input_averaged_over: String,
-    #[serde(deserialize_with = "present")]
-    pub peak_c: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub peak_at_60_s_c: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub peak_at_300_s_c: Option<f64>,
-    /// Null when not steady at the end.
-    #[serde(deserialize_with = "present")]
-    pub steady_at_s: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub time_to_90_s: Option<f64>,
-    /// Null without a `wear` section.
-    #[serde(deserialize_with = "present")]
-    pub wear: Option<HotWearFigures>,
-}
-
-/// Wear at the horizon's temperature ([`crate::run::horizon_output::HotWear`]).
-#[derive(Clone, Debug, Deserialize)]
-pub struct HotWearFigures {
-    #[serde(deserialize_with = "present")]
-    pub softening_factor: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub operating_temperature_c: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub cut_temperature_c: Option<f64>,
-}
-
-/// Tool wear ([`crate::run::wear_summary::WearSummary`]).
-#[derive(Clone, Debug, Deserialize)]
-pub struct WearFigures {
-    #[serde(deserialize_with = "present")]
-    pub acceleration: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub worn_volume_m3: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub max_depth_m: Option<f64>,
-    pub tools: Vec<ToolWearFigures>,
-}
-
-/// One tool's wear ([`crate::run::wear_summary::ToolWearSummary`]).
-#[derive(Clone, Debug, Deserialize)]
-pub struct ToolWearFigures {
-    pub name: String,
-    #[serde(deserialize_with = "present")]
-    pub cut_length_m: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub worn_volume_per_m_m3: Option<f64>,
-    /// A rim's radial wear; null for a pick.
-    #[serde(deserialize_with = "present")]
-    pub radial_wear_m: Option<f64>,
-    /// Null while the tool has not worn.
-    #[serde(deserialize_with = "present")]
-    pub pattern: Option<WearPatternFigures>,
-}
-
-/// Where a tool wore ([`crate::run::wear_summary::WearPattern`]).
-#[derive(Clone, Debug, Deserialize)]
-pub struct WearPatternFigures {
-    #[serde(deserialize_with = "present")]
-    pub worn_area_m2: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub visible_depth_m: Option<f64>,
-    pub centroid_m: [Option<f64>; 3],
-    #[serde(deserialize_with = "present")]
-    pub farthest_m: Option<f64>,
-}
-
 /// Detached rock ([`crate::run::output::FragmentSummary`]).
 #[derive(Clone, Debug, Deserialize)]
 pub struct FragmentFigures {
@@ -257,42 +145,11 @@ pub struct FragmentFigures {
     pub detached_rock_volume_m3: Option<f64>,
 }
 
-/// The energy ledger ([`crate::scene::energy_section::EnergySummary`]).
-#[derive(Clone, Debug, Deserialize)]
-pub struct EnergyFigures {
-    pub terms: EnergyTermFigures,
-    #[serde(deserialize_with = "present")]
-    pub input_j: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub stored_change_j: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub balance_error_j: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub balance_error_relative: Option<f64>,
-}
-
-/// The dissipation channels of the ledger at its last sample (`rockcut_systems::energy::EnergyTerms`, J).
-#[derive(Clone, Debug, Deserialize)]
-pub struct EnergyTermFigures {
-    #[serde(deserialize_with = "present")]
-    pub friction_rock_rock: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub friction_rock_tool: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub friction_rock_wall: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub dashpots: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub global_damping: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub broken_bonds: Option<f64>,
-    #[serde(deserialize_with = "present")]
-    pub fracture: Option<f64>,
-}
-
 /// An `Option` field that must be in the file, `null` or not: serde takes a missing `Option`
 /// for `None` unless the field has its own reader.
-fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<Option<T>, D::Error> {
+pub fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    d: D,
+) -> Result<Option<T>, D::Error> {
     Option::<T>::deserialize(d)
 }
 
@@ -309,6 +166,17 @@ impl SummaryFigures {
                 path.display()
             ))
         })
+    }
+
+    /// The entry `key` of a physics, read as `T`; `None` where the run has none (its physics
+    /// was off). A wrong shape is an error with the field's name.
+    pub fn entry<T: DeserializeOwned>(&self, key: &str) -> Result<Option<T>, AppError> {
+        let Some(value) = self.rest.get(key).filter(|v| !v.is_null()) else {
+            return Ok(None);
+        };
+        T::deserialize(value)
+            .map(Some)
+            .map_err(|e| AppError(format!("summary.json: `{key}`: {e}; was it written by another version of rockcut? Run it again")))
     }
 
     /// Each tool's `name` component.
@@ -351,8 +219,20 @@ mod tests {
             (steady.mean_n, steady.mean_standard_error_n),
             (Some(6.0), None)
         );
-        assert_eq!(s.wear.and_then(|w| w.worn_volume_m3), Some(2e-9));
-        assert!(s.heat.is_none() && s.specific_energy_j_per_m3.is_none());
+        assert!(s.entry::<serde_json::Value>("heat").unwrap().is_none());
+        assert!(s.specific_energy_j_per_m3.is_none());
+    }
+
+    #[test]
+    fn a_renamed_field_of_a_physics_entry_fails_its_read_with_its_name() {
+        use crate::run::wear_summary::WearFigures;
+        let renamed = SUMMARY.replace("\"worn_volume_m3\"", "\"renamed\"");
+        let s: SummaryFigures = serde_json::from_str(&renamed).unwrap();
+        let e = s.entry::<WearFigures>("wear").unwrap_err();
+        assert!(e.to_string().contains("worn_volume_m3"), "{e}");
+        let s: SummaryFigures = serde_json::from_str(SUMMARY).unwrap();
+        let wear = s.entry::<WearFigures>("wear").unwrap().unwrap();
+        assert_eq!(wear.worn_volume_m3, Some(2e-9));
     }
 
     #[test]

@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use bevy_ecs::prelude::*;
 use glam::DVec3;
 use plotters::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use rockcut_systems::heat::ToolThermal;
 use rockcut_systems::params::Dimension;
@@ -18,8 +18,9 @@ use rockcut_systems::wear::{
 };
 use rockcut_systems::Simulation;
 
+use crate::error::AppError;
 use crate::run::element_output::element_wear;
-use crate::run::summary_figures::ToolWearFigures;
+use crate::run::summary_figures::present;
 use crate::run::wear_output::WearHistory;
 use crate::view::plot::{svg_of, LinePlot};
 use crate::view::report_kit::{
@@ -268,9 +269,9 @@ pub fn element_tool_summary(sim: &Simulation, e: Entity) -> Option<ToolWearSumma
 
 /// The report's wear section: each tool's worn volume, depth, pattern and wear map.
 impl ReportRun {
-    pub(crate) fn wear(&self) -> String {
-        let Some(wear) = &self.figures.wear else {
-            return String::new();
+    pub(crate) fn wear(&self) -> Result<String, AppError> {
+        let Some(wear) = self.figures.entry::<WearFigures>("wear")? else {
+            return Ok(String::new());
         };
         let mut html = String::from("<h2>Wear</h2>\n");
         // 2D volumes are per metre of thickness: areas of the section.
@@ -325,7 +326,7 @@ impl ReportRun {
                 ));
             }
         }
-        html
+        Ok(html)
     }
 
     /// One tool's wear per metre of cut, its radial wear and where its wear lies, beside the
@@ -473,4 +474,44 @@ fn wear_map(name: &str, c: &Columns) -> String {
             drawn.unwrap_or_else(|e| panic!("drawing the wear map into memory failed: {e:?}"));
         },
     )
+}
+
+/// Tool wear ([`crate::run::wear_summary::WearSummary`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct WearFigures {
+    #[serde(deserialize_with = "present")]
+    pub acceleration: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub worn_volume_m3: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub max_depth_m: Option<f64>,
+    pub tools: Vec<ToolWearFigures>,
+}
+
+/// One tool's wear ([`crate::run::wear_summary::ToolWearSummary`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct ToolWearFigures {
+    pub name: String,
+    #[serde(deserialize_with = "present")]
+    pub cut_length_m: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub worn_volume_per_m_m3: Option<f64>,
+    /// A rim's radial wear; null for a pick.
+    #[serde(deserialize_with = "present")]
+    pub radial_wear_m: Option<f64>,
+    /// Null while the tool has not worn.
+    #[serde(deserialize_with = "present")]
+    pub pattern: Option<WearPatternFigures>,
+}
+
+/// Where a tool wore ([`crate::run::wear_summary::WearPattern`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct WearPatternFigures {
+    #[serde(deserialize_with = "present")]
+    pub worn_area_m2: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub visible_depth_m: Option<f64>,
+    pub centroid_m: [Option<f64>; 3],
+    #[serde(deserialize_with = "present")]
+    pub farthest_m: Option<f64>,
 }

@@ -8,8 +8,9 @@ use serde::{Deserialize, Serialize};
 use rockcut_systems::energy::{EnergyLedger, EnergyPhysics, EnergyTerms};
 use rockcut_systems::Simulation;
 
+use crate::error::AppError;
 use crate::physics::{parse_section, AppPhysics, SceneSection, SectionParser, SummaryEntry};
-use crate::run::summary_figures::EnergyFigures;
+use crate::run::summary_figures::present;
 use crate::scene::{Scene, SceneError, SceneFile};
 use crate::view::plot::LinePlot;
 use crate::view::report_kit::{
@@ -44,7 +45,7 @@ impl AppPhysics for Energy {
         EnergySummary::of(sim).map(|s| Arc::new(s) as _)
     }
 
-    fn report(&self, run: &ReportRun) -> String {
+    fn report(&self, run: &ReportRun) -> Result<String, AppError> {
         run.energy()
     }
 }
@@ -290,18 +291,51 @@ impl ReportRun {
     /// The energy ledger: where the input went, as curves stacked one on the other (each the
     /// sum of the channels below it, the top one the stored change plus everything
     /// dissipated), beside the input; a table of the shares. Empty without a ledger.
-    pub(crate) fn energy(&self) -> String {
-        let Some(e) = &self.figures.energy else {
-            return String::new();
+    pub(crate) fn energy(&self) -> Result<String, AppError> {
+        let Some(e) = self.figures.entry::<EnergyFigures>("energy")? else {
+            return Ok(String::new());
         };
         let Some(c) = Columns::read(&self.dir.join("energy.csv")) else {
-            return String::new();
+            return Ok(String::new());
         };
-        let channels = energy_channels(e);
-        format!(
+        let channels = energy_channels(&e);
+        Ok(format!(
             "<h2>Energy</h2>\n{}{}",
-            energy_table(e, &channels),
+            energy_table(&e, &channels),
             energy_plot(&c, &channels)
-        )
+        ))
     }
+}
+
+/// The energy ledger ([`crate::scene::energy_section::EnergySummary`]).
+#[derive(Clone, Debug, Deserialize)]
+pub struct EnergyFigures {
+    pub terms: EnergyTermFigures,
+    #[serde(deserialize_with = "present")]
+    pub input_j: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub stored_change_j: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub balance_error_j: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub balance_error_relative: Option<f64>,
+}
+
+/// The dissipation channels of the ledger at its last sample (`rockcut_systems::energy::EnergyTerms`, J).
+#[derive(Clone, Debug, Deserialize)]
+pub struct EnergyTermFigures {
+    #[serde(deserialize_with = "present")]
+    pub friction_rock_rock: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub friction_rock_tool: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub friction_rock_wall: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub dashpots: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub global_damping: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub broken_bonds: Option<f64>,
+    #[serde(deserialize_with = "present")]
+    pub fracture: Option<f64>,
 }

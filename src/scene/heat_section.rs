@@ -18,9 +18,12 @@ use rockcut_systems::heat::{
 use rockcut_systems::tool_geometry::ToolSurface;
 use rockcut_systems::{Simulation, Stage};
 
-use crate::physics::{parse_section, AppPhysics, SceneSection, SectionParser, SummaryEntry};
+use crate::error::AppError;
+use crate::physics::{
+    parse_section, AppPhysics, SceneSection, SectionParser, StudyMetric, SummaryEntry,
+};
 use crate::run::csv_log::Logs;
-use crate::run::heat_output::{record_temperatures, HeatSummary, TemperatureHistory};
+use crate::run::heat_output::{record_temperatures, HeatFigures, HeatSummary, TemperatureHistory};
 use crate::scene::tool_material::{TipSpec, ToolMaterial};
 use crate::scene::{NonNegative, Positive, SafetyFactor, SceneError, SceneFile, UnitFraction};
 use crate::view::report_kit::ReportRun;
@@ -97,7 +100,15 @@ impl AppPhysics for Heat {
         vec![("temperature", t.collect())]
     }
 
-    fn report(&self, run: &ReportRun) -> String {
+    fn study_metrics(&self) -> Vec<StudyMetric> {
+        vec![StudyMetric {
+            name: "tool_peak_c",
+            label: "peak tool temperature (C)",
+            read: |s| Ok(s.entry::<HeatFigures>("heat")?.and_then(|h| h.tool_peak_c)),
+        }]
+    }
+
+    fn report(&self, run: &ReportRun) -> Result<String, AppError> {
         run.temperatures()
     }
 }

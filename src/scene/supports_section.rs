@@ -14,6 +14,7 @@ use rockcut_systems::particles::Particles;
 use rockcut_systems::supports::{Support, SupportLoad, SupportOrder, SupportPhysics};
 use rockcut_systems::{Simulation, Stage};
 
+use crate::error::AppError;
 use crate::physics::{AppPhysics, SummaryEntry};
 use crate::run::output::{ForceHistory, WallSeries};
 use crate::scene::{Positive, SceneError, SceneFile};
@@ -45,7 +46,7 @@ impl AppPhysics for Supports {
             .add_systems(log_supports_to_rerun.in_set(Stage::Output));
     }
 
-    fn report(&self, run: &ReportRun) -> String {
+    fn report(&self, run: &ReportRun) -> Result<String, AppError> {
         run.supports()
     }
 }
@@ -330,10 +331,10 @@ pub fn log_supports_to_rerun(
 /// The report's supports section.
 impl ReportRun {
     /// Each support's reaction on the rock over the run; empty without supports.
-    pub(crate) fn supports(&self) -> String {
+    pub(crate) fn supports(&self) -> Result<String, AppError> {
         let list = &self.figures.supports;
         if list.is_empty() {
-            return String::new();
+            return Ok(String::new());
         }
         let unit = if self.per_metre() { "kN/m" } else { "kN" };
         let mut html = String::from("<h2>Supports</h2>\n");
@@ -371,6 +372,6 @@ impl ReportRun {
             };
             html.push_str(&figure(plot.svg(), "The force the support exerts on the rock to hold its particles on their prescribed path, global axes."));
         }
-        html
+        Ok(html)
     }
 }

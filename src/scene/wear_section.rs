@@ -15,10 +15,13 @@ use rockcut_systems::tool_geometry::ToolSurface;
 use rockcut_systems::wear::{ReshapeRule, ToolWear, ToolWearMaterials, WearParameters, WearPlugin};
 use rockcut_systems::{Simulation, Stage};
 
-use crate::physics::{parse_section, AppPhysics, SceneSection, SectionParser, SummaryEntry};
+use crate::error::AppError;
+use crate::physics::{
+    parse_section, AppPhysics, SceneSection, SectionParser, StudyMetric, SummaryEntry,
+};
 use crate::run::csv_log::Logs;
 use crate::run::wear_output::{record_wear, worn_tool_files, WearHistory};
-use crate::run::wear_summary::WearSummary;
+use crate::run::wear_summary::{WearFigures, WearSummary};
 use crate::scene::heat_section::HeatSection;
 use crate::view::report_kit::ReportRun;
 
@@ -105,7 +108,18 @@ impl AppPhysics for Wear {
         }
     }
 
-    fn report(&self, run: &ReportRun) -> String {
+    fn study_metrics(&self) -> Vec<StudyMetric> {
+        vec![StudyMetric {
+            name: "worn_volume_mm3",
+            label: "worn volume (mm3)",
+            read: |s| {
+                let wear = s.entry::<WearFigures>("wear")?;
+                Ok(wear.and_then(|w| w.worn_volume_m3).map(|v| v * 1e9))
+            },
+        }]
+    }
+
+    fn report(&self, run: &ReportRun) -> Result<String, AppError> {
         run.wear()
     }
 }

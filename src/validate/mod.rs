@@ -179,8 +179,9 @@ pub fn validate(
 }
 
 fn points_of(sweep: &Sweep, table: &Table) -> Vec<Point> {
+    let metrics = crate::study::metrics();
     let metric = |name: &str| {
-        crate::study::METRICS
+        metrics
             .iter()
             .position(|(n, _)| *n == name)
             .expect("a study metric")

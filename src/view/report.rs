@@ -22,7 +22,7 @@ use crate::view::report_kit::{
 /// Writes the report of the run in `run_dir` to `out` (default `run_dir/report.html`).
 pub fn write_report(run_dir: &Path, out: Option<&Path>) -> Result<PathBuf, AppError> {
     let run = ReportRun::open(run_dir)?;
-    let html = run.html();
+    let html = run.html()?;
     let path = out.map_or_else(|| run_dir.join("report.html"), Path::to_owned);
     write_atomic(&path, html.as_bytes())
         .map_err(|e| AppError(format!("{}: cannot write the report: {e}", path.display())))?;
@@ -121,7 +121,7 @@ fn chip_cycles(cycles: f64, steady_travel_m: Option<f64>) -> String {
 }
 
 impl ReportRun {
-    fn html(&self) -> String {
+    fn html(&self) -> Result<String, AppError> {
         let s = &self.figures;
         let name = &s.scene;
         let mut body = format!("<h1>rockcut run: {}</h1>\n", escape(name));
@@ -142,16 +142,16 @@ impl ReportRun {
         body.push_str(&self.facts());
         body.push_str(&self.forces());
         for physics in REGISTRY {
-            body.push_str(&physics.report(self));
+            body.push_str(&physics.report(self)?);
         }
         body.push_str(&self.fragments());
         body.push_str(&self.still());
-        format!(
+        Ok(format!(
             "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\
              <title>rockcut report: {}</title>\n<style>{}</style></head>\n<body>\n{body}</body></html>\n",
             escape(name),
             STYLE
-        )
+        ))
     }
 
     fn facts(&self) -> String {
