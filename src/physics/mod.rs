@@ -74,6 +74,19 @@ pub trait AppPhysics: Sync {
         Vec::new()
     }
 
+    /// What it does at the end of a completed run, before the summary is written: the files it
+    /// writes.
+    fn completed(
+        &self,
+        _file: &SceneFile,
+        _sim: &mut Simulation,
+    ) -> Result<Vec<(String, Vec<u8>)>, AppError> {
+        Ok(Vec::new())
+    }
+
+    /// Logs what it has at the end of a run to the Rerun stream, before it closes.
+    fn log_at_end(&self, _sim: &Simulation, _rec: &rerun::RecordingStream) {}
+
     /// Files written whole at each flush of a run (plots, ledgers).
     fn series_files(&self, _sim: &Simulation) -> Vec<(String, Vec<u8>)> {
         Vec::new()

@@ -14,6 +14,8 @@ use rockcut_systems::Simulation;
 use crate::error::AppError;
 use crate::run::csv_log::{header, CsvLog, Logs};
 use crate::run::horizon_output::{Horizons, ToolHorizonSummary};
+use crate::run::output::{ForceHistory, ToolForceSummary};
+use crate::run::steady_cut::SteadyRule;
 use crate::run::summary_figures::present;
 use crate::view::plot::{LinePlot, Series};
 use crate::view::report_kit::{
@@ -239,6 +241,25 @@ impl HeatSummary {
                 }),
         })
     }
+}
+
+/// The rate at which each tool's contacts heated it over its steady cut (W; 2D W per m),
+/// where it has one and a thermal body.
+pub fn steady_heating_rates(sim: &Simulation) -> Vec<Option<f64>> {
+    let forces = sim.world.resource::<ForceHistory>();
+    let temperatures = sim.world.get_resource::<TemperatureHistory>();
+    let rule = sim.world.resource::<SteadyRule>();
+    forces
+        .tools
+        .iter()
+        .zip(sim.tools())
+        .enumerate()
+        .map(|(k, (t, (_, _, load)))| {
+            let e = ToolForceSummary::of(t, &load, rule).engagement?;
+            let series = temperatures?.tools.get(k)?;
+            series.received_rate(e.steady_from_s?, e.steady_to_s?)
+        })
+        .collect()
 }
 
 /// The report's temperatures: the tools' and the rock's, the heat balance, the histories and

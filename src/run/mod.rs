@@ -34,14 +34,12 @@ use crate::physics::SummaryEntries;
 use crate::progress::Progress;
 use crate::run::checkpoint_file::{CheckpointEvery, CheckpointFile, CHECKPOINT_NAME};
 use crate::run::csv_log::{flush_all, reload_all, Logs};
-use crate::run::heat_output::TemperatureHistory;
 use crate::run::output::{
     clear_run_folder, record_forces, state_digest, EndState, ForceHistory, FragmentSummary,
     ToolForceSummary, WallForceSummary,
 };
 use crate::run::steady_cut::SteadyRule;
 use crate::run::vtk_output::{VtkFrame, VtkSeries};
-use crate::scene::heat_section::HeatSection;
 use crate::scene::setup::{ready, Ready};
 use crate::scene::{SceneFile, SteadySpec};
 pub use crate::view::rerun_log::RerunMode;
@@ -236,6 +234,8 @@ impl<'a> Run<'a> {
         }
         sim.rebuilt::<RerunLogger>();
         let steady_rule = steady_rule(&scene.output.steady, &sim.particles().radius);
+        sim.world.insert_resource(steady_rule);
+        sim.rebuilt::<SteadyRule>();
         let resumed_from_step = resumed.map(|c| c.step);
         let recording_path = opts.out.join(match resumed_from_step {
             None => "recording.rrd".to_owned(),
@@ -361,14 +361,8 @@ impl<'a> Run<'a> {
         }
         self.write_end_state()?;
         if status == RunStatus::Completed {
-            let rates = self.steady_heating_rates();
-            let heat = self.file.scene.section::<HeatSection>();
-            let spec = heat.and_then(|h| h.horizon.as_ref());
-            if let Some(horizons) =
-                horizon_output::run_horizons(self.file, spec, &self.sim, &rates)?
-            {
-                write_files(&out, &horizons.files()?)?;
-                self.sim.world.insert_resource(horizons);
+            for physics in REGISTRY {
+                write_files(&out, &physics.completed(self.file, &mut self.sim)?)?;
             }
         }
         let checkpoint = out.join(CHECKPOINT_NAME);
@@ -380,13 +374,8 @@ impl<'a> Run<'a> {
         let summary = self.write_summary(status, seconds)?;
         // The outputs are on disk before the stream is flushed, so an absent viewer loses nothing.
         if let Some(rec) = self.rec.take() {
-            if let Some(horizons) = self.sim.world.get_resource::<horizon_output::Horizons>() {
-                let ambient = self
-                    .sim
-                    .world
-                    .resource::<rockcut_systems::heat::HeatParameters>()
-                    .ambient_c;
-                horizon_output::log_horizons(&rec, horizons, ambient);
+            for physics in REGISTRY {
+                physics.log_at_end(&self.sim, &rec);
             }
             close_stream(&mut self.sim, rec, &self.opts.rerun);
         }
@@ -521,24 +510,6 @@ impl<'a> Run<'a> {
         let path = self.opts.out.join("summary.json");
         write_atomic(&path, json.as_bytes()).map_err(|e| io_error(&path, "write", e))?;
         Ok(summary)
-    }
-
-    /// The rate at which each tool's contacts heated it over its steady cut (W; 2D W per m),
-    /// where it has one and a thermal body.
-    fn steady_heating_rates(&self) -> Vec<Option<f64>> {
-        let forces = self.sim.world.resource::<ForceHistory>();
-        let temperatures = self.sim.world.get_resource::<TemperatureHistory>();
-        forces
-            .tools
-            .iter()
-            .zip(self.sim.tools())
-            .enumerate()
-            .map(|(k, (t, (_, _, load)))| {
-                let e = ToolForceSummary::of(t, &load, &self.steady_rule).engagement?;
-                let series = temperatures?.tools.get(k)?;
-                series.received_rate(e.steady_from_s?, e.steady_to_s?)
-            })
-            .collect()
     }
 
     fn summary(&self, status: RunStatus, seconds: f64) -> RunSummary {

@@ -23,8 +23,8 @@ pub struct Sample {
     pub contacts: f64,
 }
 
-/// The lengths the rule works with (m of tool travel).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+/// The lengths the rule works with (m of tool travel); a run keeps its rule as a resource.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, bevy_ecs::prelude::Resource)]
 pub struct SteadyRule {
     /// The travel the contact count is averaged over.
     pub window_m: f64,

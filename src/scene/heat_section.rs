@@ -23,7 +23,10 @@ use crate::physics::{
     parse_section, AppPhysics, SceneSection, SectionParser, StudyMetric, SummaryEntry,
 };
 use crate::run::csv_log::Logs;
-use crate::run::heat_output::{record_temperatures, HeatFigures, HeatSummary, TemperatureHistory};
+use crate::run::heat_output::{
+    record_temperatures, steady_heating_rates, HeatFigures, HeatSummary, TemperatureHistory,
+};
+use crate::run::horizon_output::{log_horizons, run_horizons, Horizons};
 use crate::scene::tool_material::{TipSpec, ToolMaterial};
 use crate::scene::{NonNegative, Positive, SafetyFactor, SceneError, SceneFile, UnitFraction};
 use crate::view::report_kit::ReportRun;
@@ -73,6 +76,32 @@ impl AppPhysics for Heat {
     fn series_files(&self, sim: &Simulation) -> Vec<(String, Vec<u8>)> {
         let history = sim.world.get_resource::<TemperatureHistory>();
         history.map_or(Vec::new(), TemperatureHistory::plots)
+    }
+
+    /// The thermal horizon (`heat.horizon`): minutes of cutting after the simulated cut.
+    fn completed(
+        &self,
+        file: &SceneFile,
+        sim: &mut Simulation,
+    ) -> Result<Vec<(String, Vec<u8>)>, AppError> {
+        let spec = file
+            .scene
+            .section::<HeatSection>()
+            .and_then(|h| h.horizon.as_ref());
+        let rates = steady_heating_rates(sim);
+        let Some(horizons) = run_horizons(file, spec, sim, &rates)? else {
+            return Ok(Vec::new());
+        };
+        let files = horizons.files()?;
+        sim.world.insert_resource(horizons);
+        Ok(files)
+    }
+
+    fn log_at_end(&self, sim: &Simulation, rec: &rerun::RecordingStream) {
+        if let Some(horizons) = sim.world.get_resource::<Horizons>() {
+            let ambient = sim.world.resource::<HeatParameters>().ambient_c;
+            log_horizons(rec, horizons, ambient);
+        }
     }
 
     fn summary(&self, sim: &Simulation) -> Option<Arc<dyn SummaryEntry>> {
