@@ -1,7 +1,6 @@
 //! The physics the application knows, and what loops over them: reading a scene's sections,
 //! checking and building them, and collecting their summary entries.
 
-use std::ops::Range;
 use std::path::Path;
 
 use rockcut_systems::Simulation;
@@ -50,34 +49,18 @@ pub fn split_sections(path: &Path, text: &str) -> Result<(String, Sections), Sce
                 let message = format!("`{}` is given twice; keep one", field.key);
                 return Err(crate::scene::error_at(path, text, &field.key, k, message));
             }
-            let only_value = blank_outside(text, field.value.clone());
+            let only_value = blanked(text, |i| !field.value.contains(&i));
             sections.push(physics.name(), parse(path, &only_value)?);
-            core = blank_inside(&core, field.whole.clone());
+            core = blanked(&core, |i| field.whole.contains(&i));
         }
     }
     Ok((core, sections))
 }
 
-/// `text` with every character outside `keep` a space (line ends kept).
-fn blank_outside(text: &str, keep: Range<usize>) -> String {
-    text.char_indices()
-        .map(|(i, c)| match c {
-            '\n' => '\n',
-            _ if keep.contains(&i) => c,
-            _ => ' ',
-        })
-        .collect()
-}
-
-/// `text` with every character inside `blank` a space (line ends kept).
-fn blank_inside(text: &str, blank: Range<usize>) -> String {
-    text.char_indices()
-        .map(|(i, c)| match c {
-            '\n' => '\n',
-            _ if blank.contains(&i) => ' ',
-            _ => c,
-        })
-        .collect()
+/// `text` with every character a space (line ends kept) where `blank(byte offset)` holds.
+fn blanked(text: &str, blank: impl Fn(usize) -> bool) -> String {
+    let kept = |(i, c): (usize, char)| if c == '\n' || !blank(i) { c } else { ' ' };
+    text.char_indices().map(kept).collect()
 }
 
 /// Runs every physics' scene checks.
