@@ -20,7 +20,7 @@ use rockcut_systems::heat::{
 };
 use rockcut_systems::params::{Dimension, SimClock};
 use rockcut_systems::particles::Particles;
-use rockcut_systems::{Simulation, Stage};
+use rockcut_systems::Simulation;
 
 use self::block_scene::block_simulation;
 use self::stage_profile::{add_stage_clock, reset_stage_clock, shares, stage_times, StageTime};
@@ -28,7 +28,7 @@ use crate::error::AppError;
 use crate::scene::setup::ready;
 use crate::scene::wear_section::WearSection;
 use crate::scene::{ColorBy, SceneFile};
-use crate::view::rerun_log::{log_to_rerun, RerunLogger};
+use crate::view::rerun_log::attach_logger;
 
 /// One measured configuration.
 #[derive(Clone, Debug, Serialize)]
@@ -558,12 +558,12 @@ fn rerun_overhead() -> Result<String, AppError> {
         .save(&path)
         .map_err(|e| AppError(format!("{}: {e}", path.display())))?;
     let mut logged = block()?;
-    logged
-        .world
-        .insert_resource(RerunLogger::new(rec.clone(), interval, ColorBy::Damage));
-    logged
-        .schedule
-        .add_systems(log_to_rerun.in_set(Stage::Output));
+    attach_logger(
+        &mut logged,
+        rec.clone(),
+        (interval, ColorBy::Damage),
+        |_| {},
+    )?;
     let with_log = steps_per_second(&mut logged, steps);
     let _ = rec.flush_blocking();
     let _ = std::fs::remove_dir_all(&dir);

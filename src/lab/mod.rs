@@ -458,12 +458,8 @@ pub fn run_lab(
             }
         };
         if let Some(rec) = &rec {
-            attach_logger(
-                &mut sim,
-                rec.clone(),
-                (max_steps / 300).max(1),
-                ColorBy::Damage,
-            )?;
+            let style = ((max_steps / 300).max(1), ColorBy::Damage);
+            attach_logger(&mut sim, rec.clone(), style, |_| {})?;
         }
         let started = Instant::now();
         let loading = rig.load(&mut sim, opts, stop, max_steps)?;

@@ -121,8 +121,9 @@ pub trait AppPhysics: Sync {
         Ok(String::new())
     }
 
-    /// Adds its Rerun logging systems to a run that streams.
-    fn log_to_rerun(&self, _sim: &mut Simulation) {}
+    /// Adds its systems to the Rerun frame of a run that streams (`view::rerun_log`): in
+    /// `RerunSet::Style` to colour the core's drawing, in `RerunSet::Draw` for its own.
+    fn log_to_rerun(&self, _frame: &mut Schedule) {}
 }
 
 /// A result of a run that a study tabulates and plots: its column, its axis label, and how it is

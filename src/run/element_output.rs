@@ -4,7 +4,6 @@
 
 use bevy_ecs::prelude::*;
 
-use rockcut_systems::params::SimClock;
 use rockcut_systems::tool_elements::ToolElements;
 use rockcut_systems::tools::{Tool, ToolOrder};
 use rockcut_systems::wear::ElementWear;
@@ -41,20 +40,14 @@ pub fn worn_elements_csv(sim: &Simulation, name: &str) -> Option<Vec<u8>> {
     Some(table_with_header(&header, rows))
 }
 
-/// Output stage: on the logger's frames, every element tool's elements in the world as points
+/// A Rerun frame's drawing of every element tool's elements in the world as points
 /// under `tools/<name>/elements`, coloured by wear depth over diameter (blue 0, red 1, where
 /// an element goes) with the wear model on.
 pub fn log_element_tools_to_rerun(
     mut logger: ResMut<RerunLogger>,
-    clock: Res<SimClock>,
     tools: Query<(&Tool, &ToolElements, Option<&ElementWear>)>,
 ) {
-    if !clock.step.is_multiple_of(logger.interval) {
-        return;
-    }
     let rec = logger.rec.clone();
-    rec.set_time_sequence("step", clock.step as i64);
-    rec.set_duration_secs("sim_time", clock.time);
     for (tool, elements, wear) in &tools {
         let d = elements.diameter();
         let points = elements.centres.iter().map(|&c| {

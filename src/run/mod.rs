@@ -264,15 +264,12 @@ impl<'a> Run<'a> {
         let output = &self.file.scene.output;
         self.rec = open_stream(&self.opts.rerun, &self.recording_path)?;
         if let Some(rec) = &self.rec {
-            attach_logger(
-                &mut self.sim,
-                rec.clone(),
-                output.rerun_interval,
-                output.color_by,
-            )?;
-            for physics in REGISTRY {
-                physics.log_to_rerun(&mut self.sim);
-            }
+            let style = (output.rerun_interval, output.color_by);
+            attach_logger(&mut self.sim, rec.clone(), style, |frame| {
+                for physics in REGISTRY {
+                    physics.log_to_rerun(frame);
+                }
+            })?;
         }
         if let Some(every) = self.opts.vtk_every {
             let mut vtk = VtkSeries::open(

@@ -7,11 +7,12 @@ use serde::Deserialize;
 
 use rockcut_systems::params::Dimension;
 use rockcut_systems::tool_elements::{ElementToolPhysics, ToolElements};
-use rockcut_systems::{Simulation, Stage};
+use rockcut_systems::Simulation;
 
 use crate::physics::AppPhysics;
 use crate::run::element_output::log_element_tools_to_rerun;
 use crate::scene::{Positive, SceneError, SceneFile};
+use crate::view::rerun_log::RerunSet;
 
 /// The element tools' application side: asked for by a tool's `elements` field.
 pub struct ElementTools;
@@ -32,9 +33,8 @@ impl AppPhysics for ElementTools {
         Ok(())
     }
 
-    fn log_to_rerun(&self, sim: &mut Simulation) {
-        sim.schedule
-            .add_systems(log_element_tools_to_rerun.in_set(Stage::Output));
+    fn log_to_rerun(&self, frame: &mut Schedule) {
+        frame.add_systems(log_element_tools_to_rerun.in_set(RerunSet::Draw));
     }
 }
 

@@ -28,7 +28,10 @@ use crate::run::heat_output::{
 };
 use crate::run::horizon_output::{log_horizons, run_horizons, Horizons};
 use crate::scene::tool_material::{TipSpec, ToolMaterial};
-use crate::scene::{NonNegative, Positive, SafetyFactor, SceneError, SceneFile, UnitFraction};
+use crate::scene::{
+    ColorBy, NonNegative, Positive, SafetyFactor, SceneError, SceneFile, UnitFraction,
+};
+use crate::view::heat_view::add_temperature_view;
 use crate::view::report_kit::ReportRun;
 
 /// The thermal model's application side: the `heat` section, the temperature histories and
@@ -135,6 +138,10 @@ impl AppPhysics for Heat {
             label: "peak tool temperature (C)",
             read: |s| Ok(s.entry::<HeatFigures>("heat")?.and_then(|h| h.tool_peak_c)),
         }]
+    }
+
+    fn log_to_rerun(&self, frame: &mut Schedule) {
+        add_temperature_view(frame);
     }
 
     fn report(&self, run: &ReportRun) -> Result<String, AppError> {
@@ -277,6 +284,13 @@ impl HeatSection {
 fn check(file: &SceneFile) -> Result<(), SceneError> {
     let scene = &file.scene;
     let Some(heat) = scene.section::<HeatSection>() else {
+        if scene.output.color_by == ColorBy::Temperature {
+            return Err(file.error_at(
+                "color_by",
+                0,
+                "color_by: Temperature needs a heat section; add heat: (...) or use color_by: Damage".into(),
+            ));
+        }
         return Ok(());
     };
     let at = |message: String| file.error_at("heat", 0, message);

@@ -1008,18 +1008,10 @@ impl SceneFile {
         Ok(())
     }
 
-    /// Output intervals of a step at least, a positive skin, and a colouring the scene can give.
+    /// Output intervals of a step at least and a positive skin (a physics' colouring is its
+    /// own check).
     fn check_output(&self) -> Result<(), SceneError> {
         let o = &self.scene.output;
-        if o.color_by == ColorBy::Temperature
-            && self.scene.section::<heat_section::HeatSection>().is_none()
-        {
-            return Err(self.error_at(
-                "color_by",
-                0,
-                "color_by: Temperature needs a heat section; add heat: (...) or use color_by: Damage".into(),
-            ));
-        }
         if o.force_interval == 0 || o.rerun_interval == 0 {
             return Err(self.error_at(
                 "output",

@@ -9,10 +9,10 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use bevy_ecs::prelude::*;
-use rockcut_systems::params::{Dimension, SimClock};
+use rockcut_systems::params::Dimension;
 use rockcut_systems::particles::Particles;
 use rockcut_systems::supports::{Support, SupportLoad, SupportOrder, SupportPhysics};
-use rockcut_systems::{Simulation, Stage};
+use rockcut_systems::Simulation;
 
 use crate::error::AppError;
 use crate::physics::{AppPhysics, SummaryEntry};
@@ -22,7 +22,7 @@ use crate::view::plot::LinePlot;
 use crate::view::report_kit::{
     figure, num, or_nan, series, table, Columns, ReportRun, BLUE, GREEN, RED,
 };
-use crate::view::rerun_log::RerunLogger;
+use crate::view::rerun_log::{RerunLogger, RerunSet};
 
 /// The supports' checks, summary entry and viewer; their plugin is built with the rock they
 /// hold ([`support_physics`]), and their reactions are recorded with the forces.
@@ -41,9 +41,8 @@ impl AppPhysics for Supports {
         support_summaries(sim).map(|s| Arc::new(s) as _)
     }
 
-    fn log_to_rerun(&self, sim: &mut Simulation) {
-        sim.schedule
-            .add_systems(log_supports_to_rerun.in_set(Stage::Output));
+    fn log_to_rerun(&self, frame: &mut Schedule) {
+        frame.add_systems(log_supports_to_rerun.in_set(RerunSet::Draw));
     }
 
     fn report(&self, run: &ReportRun) -> Result<String, AppError> {
@@ -283,21 +282,17 @@ impl SupportSummary {
     }
 }
 
-/// Output stage, on the Rerun logger's frames: each support's held particles as
+/// A Rerun frame's drawing of each support's held particles as
 /// `supports/<name>` (drawn in charcoal, over the rock) and its reaction's components as
 /// `forces/<name>/f{x,y,z}`.
 pub fn log_supports_to_rerun(
     mut logger: ResMut<RerunLogger>,
-    clock: Res<SimClock>,
     dim: Res<Dimension>,
     order: Option<Res<SupportOrder>>,
     assembly: Query<&Particles>,
     supports: Query<(&Support, &SupportLoad)>,
 ) {
     let Some(order) = order else { return };
-    if !logger.begin_frame(&clock) {
-        return;
-    }
     let rec = logger.rec.clone();
     let charcoal = rerun::Color::from_rgb(45, 45, 50);
     for p in &assembly {

@@ -24,6 +24,7 @@ use crate::run::wear_output::{record_wear, worn_tool_files, WearHistory};
 use crate::run::wear_summary::{WearFigures, WearSummary};
 use crate::scene::heat_section::HeatSection;
 use crate::view::report_kit::ReportRun;
+use crate::view::wear_view::add_wear_view;
 
 use crate::scene::tool_material::{TipSpec, ToolMaterial};
 use crate::scene::{Positive, SceneError, SceneFile, UnitFraction};
@@ -117,6 +118,10 @@ impl AppPhysics for Wear {
                 Ok(wear.and_then(|w| w.worn_volume_m3).map(|v| v * 1e9))
             },
         }]
+    }
+
+    fn log_to_rerun(&self, frame: &mut Schedule) {
+        add_wear_view(frame);
     }
 
     fn report(&self, run: &ReportRun) -> Result<String, AppError> {

@@ -1,6 +1,8 @@
-//! The Rerun logger: an Output-stage system that streams particles, broken bonds, walls and wall
-//! forces on the `step` and `sim_time` timelines. With the thermal model on, it also colours the
-//! tools by their thermal nodes' temperature and logs each tool's peak temperature.
+//! The Rerun logger: an Output-stage system that streams, on the `step` and `sim_time`
+//! timelines, a frame every `interval` steps: particles, broken bonds, walls, tools and their
+//! forces. A frame is a schedule of its own ([`RerunFrame`]): each physics adds its systems to
+//! it (`AppPhysics::log_to_rerun`), those in [`RerunSet::Style`] handing the core drawing their
+//! colours and tool shapes ([`FrameStyle`]) before the core draws in [`RerunSet::Draw`].
 
 use std::collections::HashMap;
 
@@ -9,17 +11,16 @@ use glam::DVec3;
 
 use rockcut_systems::bonds::Bonds;
 use rockcut_systems::fragments::Clusters;
-use rockcut_systems::heat::{HeatParameters, Thermal, ToolThermal};
 use rockcut_systems::params::{Dimension, SimClock};
 use rockcut_systems::particles::Particles;
 use rockcut_systems::tool_geometry::ToolSurface;
 use rockcut_systems::tools::{Tool, ToolFacets, ToolLoad, ToolOrder};
 use rockcut_systems::walls::{Wall, WallLoad, WallOrder};
-use rockcut_systems::wear::ToolWear;
 
 use std::path::Path;
 use std::time::Duration;
 
+use bevy_ecs::schedule::SingleThreadedExecutor;
 use bevy_ecs::system::RunSystemOnce;
 use rockcut_systems::{Simulation, Stage};
 
@@ -56,32 +57,35 @@ pub struct RerunLogger {
     pub meshes_logged: bool,
     /// The bonded clusters of the first frame, against which fragments are told apart.
     initial_clusters: Option<Clusters>,
-    /// The highest temperature (°C) of rock and tools on the frames logged so far: the top of
-    /// the temperature colour scale, which starts at the heat section's `initial_c`, so that a
-    /// colour means the same temperature on every frame.
-    hottest_c: Option<f64>,
-    /// For each tool entity, the surface node whose temperature colours each mesh vertex (3D)
-    /// or outline segment (2D), in the surface's order.
-    tool_color_nodes: HashMap<Entity, (u64, Vec<usize>)>,
-    /// For each worn 3D tool, the reshape count of the mesh last logged.
+    /// For each tool whose shape changes, the shape version of the mesh last logged.
     logged_shapes: HashMap<Entity, u64>,
-    /// The deepest wear of any tool on the frames logged so far (m): the top of the wear
-    /// colour scale.
-    deepest_m: f64,
+    /// What the physics' systems give the frame being logged.
+    pub style: FrameStyle,
 }
 
-/// The temperature colour scale: `lo` (blue) to `hi` (red), °C.
-#[derive(Clone, Copy, Debug)]
-struct TemperatureScale {
-    lo: f64,
-    hi: f64,
+/// What the physics' Rerun systems give the frame being logged, for the core to draw with:
+/// written in [`RerunSet::Style`], read in [`RerunSet::Draw`], cleared after each frame.
+#[derive(Default)]
+pub struct FrameStyle {
+    /// The particles' colours, where the scene's `color_by` is a physics' (temperature).
+    pub particles: Option<Vec<rerun::Color>>,
+    /// A tool's colours: one per 3D mesh vertex or per 2D outline segment.
+    pub tools: HashMap<Entity, Vec<rerun::Color>>,
+    /// The shape version of each tool whose shape changes (wear's reshapes), so that its mesh is
+    /// logged anew when it changes.
+    pub shapes: HashMap<Entity, u64>,
 }
 
-impl TemperatureScale {
-    fn color(&self, t: f64) -> rerun::Color {
-        colormap((t - self.lo) / (self.hi - self.lo).max(1e-9))
-    }
+/// The two parts of a frame: the physics' styles, then the drawing.
+#[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
+pub enum RerunSet {
+    Style,
+    Draw,
 }
+
+/// The systems of one Rerun frame, run by the Output stage every `interval` steps.
+#[derive(Resource)]
+pub struct RerunFrame(Schedule);
 
 impl RerunLogger {
     pub fn new(rec: rerun::RecordingStream, interval: u64, color_by: ColorBy) -> Self {
@@ -94,71 +98,13 @@ impl RerunLogger {
             largest_tool_force: 0.0,
             meshes_logged: false,
             initial_clusters: None,
-            hottest_c: None,
-            tool_color_nodes: HashMap::new(),
             logged_shapes: HashMap::new(),
-            deepest_m: 0.0,
+            style: FrameStyle::default(),
         }
-    }
-
-    /// The temperature colour scale of this frame, after raising the running maximum to the
-    /// hottest particle or tool node now; `None` without the thermal model. Both logger
-    /// systems call it on a frame, in either order, and get the same scale.
-    fn temperature_scale<'a>(
-        &mut self,
-        heat: Option<&HeatParameters>,
-        rock: Option<&Thermal>,
-        tools: impl Iterator<Item = &'a ToolThermal>,
-    ) -> Option<TemperatureScale> {
-        let lo = heat?.initial_c;
-        let now = rock
-            .into_iter()
-            .flat_map(|t| t.temperature.iter())
-            .chain(tools.flat_map(|t| t.temperature.iter()))
-            .copied()
-            .filter(|t| t.is_finite())
-            .fold(lo, f64::max);
-        let hi = self.hottest_c.map_or(now, |h| h.max(now));
-        self.hottest_c = Some(hi);
-        Some(TemperatureScale { lo, hi })
-    }
-
-    /// The surface node that colours each of `points` (body frame) of a tool, computed once
-    /// per tool shape (`shape`: the reshapes so far).
-    fn color_nodes(
-        &mut self,
-        tool: Entity,
-        shape: u64,
-        thermal: &ToolThermal,
-        points: impl ExactSizeIterator<Item = DVec3>,
-    ) -> &[usize] {
-        let n = points.len();
-        let (version, nodes) = self.tool_color_nodes.entry(tool).or_default();
-        if nodes.len() != n || *version != shape {
-            *nodes = points.map(|p| thermal.nearest_surface_node(p)).collect();
-            *version = shape;
-        }
-        nodes
-    }
-
-    /// The temperature colour of each of `points` (body frame) of a tool: its nearest surface
-    /// node's ([`Self::color_nodes`]).
-    fn node_colors(
-        &mut self,
-        tool: Entity,
-        shape: u64,
-        thermal: &ToolThermal,
-        scale: TemperatureScale,
-        points: impl ExactSizeIterator<Item = DVec3>,
-    ) -> Vec<rerun::Color> {
-        self.color_nodes(tool, shape, thermal, points)
-            .iter()
-            .map(|&n| scale.color(thermal.temperature[n]))
-            .collect()
     }
 
     /// Sets the recording's timelines to this step; false when no frame is due.
-    pub(crate) fn begin_frame(&self, clock: &SimClock) -> bool {
+    fn begin_frame(&self, clock: &SimClock) -> bool {
         if !clock.step.is_multiple_of(self.interval) {
             return false;
         }
@@ -176,16 +122,6 @@ impl RerunLogger {
             );
             self.check(r);
         }
-    }
-
-    /// A tool's peak temperature as the scalar time series `<path>/peak_temperature_c`.
-    fn log_peak_temperature(&mut self, path: &str, thermal: &ToolThermal) {
-        let (peak, _) = thermal.peak_and_mean();
-        let r = self.rec.log(
-            format!("{path}/peak_temperature_c"),
-            &rerun::Scalars::single(peak),
-        );
-        self.check(r);
     }
 
     pub(crate) fn check(&mut self, result: rerun::RecordingStreamResult<()>) {
@@ -257,30 +193,35 @@ fn f32x2(v: DVec3) -> [f32; 2] {
     [v.x as f32, v.y as f32]
 }
 
-/// Output stage: logs one frame every `interval` steps.
-#[allow(clippy::too_many_arguments)]
-pub fn log_to_rerun(
-    mut logger: ResMut<RerunLogger>,
-    clock: Res<SimClock>,
-    dim: Res<Dimension>,
-    assembly: Query<(&Particles, &Bonds, Option<&Thermal>)>,
-    order: Res<WallOrder>,
-    walls: Query<(&Wall, &WallLoad)>,
-    heat: Option<Res<HeatParameters>>,
-    tool_bodies: Query<&ToolThermal>,
-) {
-    if !logger.begin_frame(&clock) {
+/// Output stage: on every `interval`-th step, sets the timelines and runs the frame's systems.
+fn log_rerun_frame(world: &mut World) {
+    let due = world
+        .resource::<RerunLogger>()
+        .begin_frame(world.resource::<SimClock>());
+    if !due {
         return;
     }
+    world.resource_scope(|world, mut frame: Mut<RerunFrame>| frame.0.run(world));
+    world.resource_mut::<RerunLogger>().style = FrameStyle::default();
+}
+
+/// A frame's drawing: the particles, broken bonds and walls.
+fn log_particles_and_walls(
+    mut logger: ResMut<RerunLogger>,
+    dim: Res<Dimension>,
+    assembly: Query<(&Particles, &Bonds)>,
+    order: Res<WallOrder>,
+    walls: Query<(&Wall, &WallLoad)>,
+) {
     let rec = logger.rec.clone();
     let mut lo = DVec3::splat(f64::MAX);
     let mut hi = DVec3::splat(f64::MIN);
-    for (p, bonds, thermal) in &assembly {
+    for (p, bonds) in &assembly {
         for &x in &p.position {
             lo = lo.min(x);
             hi = hi.max(x);
         }
-        let colors = logger.particle_colors(p, bonds, thermal, heat.as_deref(), tool_bodies.iter());
+        let colors = logger.particle_colors(p, bonds);
         let result = log_particles(&rec, *dim, p, bonds, colors);
         logger.check(result);
     }
@@ -294,29 +235,17 @@ pub fn log_to_rerun(
 }
 
 impl RerunLogger {
-    /// Each particle's colour by the logger's `color_by`.
-    fn particle_colors<'a>(
-        &mut self,
-        p: &Particles,
-        bonds: &Bonds,
-        thermal: Option<&Thermal>,
-        heat: Option<&HeatParameters>,
-        tool_bodies: impl Iterator<Item = &'a ToolThermal>,
-    ) -> Vec<rerun::Color> {
+    /// Each particle's colour by the logger's `color_by`: a physics' colours where it gave
+    /// them ([`FrameStyle::particles`]).
+    fn particle_colors(&mut self, p: &Particles, bonds: &Bonds) -> Vec<rerun::Color> {
+        if let Some(colors) = self.style.particles.take() {
+            return colors;
+        }
         let damage = |i| colormap(bonds.damage(i));
         match self.color_by {
-            ColorBy::Damage => (0..p.len()).map(damage).collect(),
-            ColorBy::Temperature => {
-                let scale = self.temperature_scale(heat, thermal, tool_bodies);
-                match (thermal, scale) {
-                    (Some(t), Some(scale)) => {
-                        t.temperature.iter().map(|&c| scale.color(c)).collect()
-                    }
-                    // Scene checking refuses Temperature without a heat section; a run built
-                    // otherwise shows the damage.
-                    _ => (0..p.len()).map(damage).collect(),
-                }
-            }
+            // Scene checking refuses a physics' colouring without its physics; a run built
+            // otherwise shows the damage.
+            ColorBy::Damage | ColorBy::Temperature => (0..p.len()).map(damage).collect(),
             ColorBy::Fragment => {
                 let clusters = Clusters::of(p.len(), bonds);
                 let initial = self
@@ -421,50 +350,17 @@ fn log_wall(
     }
 }
 
-/// What the tool logger reads of a tool.
-type ToolView = (
-    &'static Tool,
-    &'static ToolFacets,
-    &'static ToolLoad,
-    Option<&'static ToolThermal>,
-    Option<&'static ToolWear>,
-);
-
-/// Output stage: logs every tool (its mesh once, then its pose; its outline in 2D), its force
-/// arrow and its force components, on the logger's frames. With the thermal model on, the
-/// tool is coloured by temperature on the particles' scale (each 3D mesh vertex and each 2D
-/// outline segment takes its nearest surface node's temperature; in 2D the thermal nodes are
-/// also drawn, as points under `tools/<name>/temperature`) and its peak temperature is logged
-/// as `tools/<name>/peak_temperature_c`.
-#[allow(clippy::too_many_arguments)]
-pub fn log_tools_to_rerun(
+/// A frame's drawing of every tool (its mesh once, or after each change of its shape, then its
+/// pose; its outline in 2D), its force arrow and its force components, in the colours a
+/// physics gave it ([`FrameStyle::tools`]).
+fn log_tools(
     mut logger: ResMut<RerunLogger>,
-    clock: Res<SimClock>,
     dim: Res<Dimension>,
     tool_order: Res<ToolOrder>,
-    tools: Query<ToolView>,
-    heat: Option<Res<HeatParameters>>,
-    rock: Query<&Thermal>,
+    tools: Query<(&Tool, &ToolFacets, &ToolLoad)>,
 ) {
-    if !logger.begin_frame(&clock) {
-        return;
-    }
     let rec = logger.rec.clone();
-    let scale = logger.temperature_scale(
-        heat.as_deref(),
-        rock.iter().next(),
-        tool_order
-            .0
-            .iter()
-            .filter_map(|&e| tools.get(e).ok().and_then(|t| t.3)),
-    );
-    logger.deepest_m = tool_order
-        .0
-        .iter()
-        .filter_map(|&e| tools.get(e).ok().and_then(|t| t.4))
-        .map(ToolWear::max_depth)
-        .fold(logger.deepest_m, f64::max);
-    for (entity, (tool, facets, load, thermal, wear)) in tool_order
+    for (entity, (tool, facets, load)) in tool_order
         .0
         .iter()
         .filter_map(|&e| tools.get(e).ok().map(|t| (e, t)))
@@ -474,24 +370,17 @@ pub fn log_tools_to_rerun(
             entity,
             tool,
             surface: &facets.surface,
-            heated: thermal.zip(scale),
-            wear,
+            colors: logger.style.tools.remove(&entity),
+            shape: logger.style.shapes.get(&entity).copied(),
             arrow: load.force * (facets.surface.reach() / logger.largest_tool_force.max(1e-30)),
             path: format!("tools/{}", tool.name),
         };
         let result = match *dim {
-            Dimension::D2 => log_tool_2d(&mut logger, &rec, &drawing),
-            Dimension::D3 => log_tool_3d(&mut logger, &rec, &drawing),
+            Dimension::D2 => log_tool_2d(&rec, &drawing),
+            Dimension::D3 => log_tool_3d(&mut logger, &rec, drawing),
         };
         logger.check(result);
         logger.log_force_components(&tool.name, load.force);
-        if let Some(thermal) = thermal {
-            logger.log_peak_temperature(&drawing.path, thermal);
-        }
-        if let Some(wear) = wear {
-            let result = log_wear(&mut logger, &rec, &drawing, wear, *dim);
-            logger.check(result);
-        }
     }
     logger.meshes_logged = true;
 }
@@ -501,112 +390,75 @@ struct ToolDrawing<'a> {
     entity: Entity,
     tool: &'a Tool,
     surface: &'a ToolSurface,
-    /// The tool's thermal body and the frame's temperature scale, with the thermal model on.
-    heated: Option<(&'a ToolThermal, TemperatureScale)>,
-    /// The tool's wear, with the wear model on.
-    wear: Option<&'a ToolWear>,
+    /// Its colours from a physics: one per 3D mesh vertex or 2D outline segment.
+    colors: Option<Vec<rerun::Color>>,
+    /// Its shape's version, for a tool whose shape changes.
+    shape: Option<u64>,
     /// The force arrow, scaled to the tool's size by the largest tool force so far.
     arrow: DVec3,
     /// `tools/<name>`.
     path: String,
 }
 
-/// A 2D tool: its outline in the world (heated, segment by segment in its temperature
-/// colours, with the thermal nodes) and its force arrow from its position.
-fn log_tool_2d(
-    logger: &mut RerunLogger,
-    rec: &rerun::RecordingStream,
-    d: &ToolDrawing,
-) -> rerun::RecordingStreamResult<()> {
-    let outline = match d.heated {
+/// A 2D tool: its outline in the world (segment by segment in its colours, where it has them)
+/// and its force arrow from its position.
+fn log_tool_2d(rec: &rerun::RecordingStream, d: &ToolDrawing) -> rerun::RecordingStreamResult<()> {
+    let (tool, surface) = (d.tool, d.surface);
+    let outline = match &d.colors {
         None => {
-            let mut outline: Vec<[f32; 2]> = d
-                .surface
+            let mut outline: Vec<[f32; 2]> = surface
                 .vertices
                 .iter()
-                .map(|&v| f32x2(d.tool.to_world(v)))
+                .map(|&v| f32x2(tool.to_world(v)))
                 .collect();
             outline.push(outline[0]);
             rec.log(d.path.as_str(), &rerun::LineStrips2D::new([outline]))
         }
-        Some((thermal, scale)) => log_heated_outline_2d(logger, rec, d, thermal, scale),
+        Some(colors) => {
+            let segments = surface
+                .facets
+                .iter()
+                .map(|f| [f[0], f[1]].map(|v| f32x2(tool.to_world(surface.vertices[v as usize]))));
+            rec.log(
+                d.path.as_str(),
+                &rerun::LineStrips2D::new(segments)
+                    .with_colors(colors.clone())
+                    .with_radii([rerun::Radius::new_ui_points(2.0)])
+                    // Above the particles and a physics' points on the tool (30).
+                    .with_draw_order(31.0),
+            )
+        }
     };
     outline.and_then(|_| {
         rec.log(
             format!("{}/force", d.path),
-            &rerun::Arrows2D::from_vectors([f32x2(d.arrow)]).with_origins([f32x2(d.tool.position)]),
+            &rerun::Arrows2D::from_vectors([f32x2(d.arrow)]).with_origins([f32x2(tool.position)]),
         )
     })
 }
 
-/// A heated 2D tool's outline, each segment in the colour of the surface node nearest its
-/// midpoint, and its thermal nodes as points under `tools/<name>/temperature`.
-fn log_heated_outline_2d(
-    logger: &mut RerunLogger,
-    rec: &rerun::RecordingStream,
-    d: &ToolDrawing,
-    thermal: &ToolThermal,
-    scale: TemperatureScale,
-) -> rerun::RecordingStreamResult<()> {
-    let (tool, surface) = (d.tool, d.surface);
-    let segment = |f: &[u32; 3]| {
-        [
-            surface.vertices[f[0] as usize],
-            surface.vertices[f[1] as usize],
-        ]
-    };
-    let midpoints = surface.facets.iter().map(|f| {
-        let [a, b] = segment(f);
-        0.5 * (a + b)
-    });
-    let colors = logger.node_colors(d.entity, d.shape(), thermal, scale, midpoints);
-    let segments = surface
-        .facets
-        .iter()
-        .map(|f| segment(f).map(|v| f32x2(tool.to_world(v))));
-    let nodes = thermal.nodes.iter().map(|&v| f32x2(tool.to_world(v)));
-    rec.log(
-        d.path.as_str(),
-        &rerun::LineStrips2D::new(segments)
-            .with_colors(colors)
-            .with_radii([rerun::Radius::new_ui_points(2.0)])
-            // Above the particles and the thermal nodes (points, 30).
-            .with_draw_order(31.0),
-    )
-    .and_then(|_| {
-        rec.log(
-            format!("{}/temperature", d.path),
-            &rerun::Points2D::new(nodes)
-                .with_radii([0.5 * thermal.spacing as f32])
-                .with_colors(thermal.temperature.iter().map(|&t| scale.color(t))),
-        )
-    })
-}
-
-/// A 3D tool: its mesh in its body frame (on the first frame only), its vertices' temperature
-/// colours when heated, its pose and its force arrow from its position.
+/// A 3D tool: its mesh in its body frame (on the first frame, and again after each change of
+/// its shape), its vertices' colours where it has them, its pose and its force arrow from its
+/// position.
 fn log_tool_3d(
     logger: &mut RerunLogger,
     rec: &rerun::RecordingStream,
-    d: &ToolDrawing,
+    d: ToolDrawing,
 ) -> rerun::RecordingStreamResult<()> {
     let body = format!("{}/body", d.path);
-    let mesh = match d.wear {
-        // A worn tool's mesh changes: it is logged on the timeline after every reshape.
-        Some(_) if logger.logged_shapes.get(&d.entity) != Some(&d.shape()) => {
-            logger.logged_shapes.insert(d.entity, d.shape());
-            rec.log(body.as_str(), &body_mesh(d.surface, d.heated.is_some()))
+    let colored = d.colors.is_some();
+    let mesh = match d.shape {
+        // A tool whose shape changes has its mesh logged on the timeline at each new shape.
+        Some(shape) if logger.logged_shapes.get(&d.entity) != Some(&shape) => {
+            logger.logged_shapes.insert(d.entity, shape);
+            rec.log(body.as_str(), &body_mesh(d.surface, colored))
         }
         Some(_) => Ok(()),
         None if logger.meshes_logged => Ok(()),
-        None => rec.log_static(body.as_str(), &body_mesh(d.surface, d.heated.is_some())),
+        None => rec.log_static(body.as_str(), &body_mesh(d.surface, colored)),
     };
-    let colors = d.heated.map(|(thermal, scale)| {
-        let vertices = d.surface.vertices.iter().copied();
-        logger.node_colors(d.entity, d.shape(), thermal, scale, vertices)
-    });
     let q = d.tool.rotation.as_quat().to_array();
-    mesh.and_then(|_| match colors {
+    mesh.and_then(|_| match d.colors {
         Some(colors) => rec.log(
             body.as_str(),
             &rerun::Mesh3D::update_fields().with_vertex_colors(colors),
@@ -631,67 +483,16 @@ fn log_tool_3d(
 }
 
 /// A tool's mesh in its body frame.
-fn body_mesh(surface: &ToolSurface, heated: bool) -> rerun::Mesh3D {
+fn body_mesh(surface: &ToolSurface, colored: bool) -> rerun::Mesh3D {
     let mesh = rerun::Mesh3D::new(surface.vertices.iter().map(|&v| f32x3(v)))
         .with_triangle_indices(surface.facets.iter().copied());
-    // A heated tool's vertex colours change from frame to frame, so they are logged on the
+    // A coloured tool's vertex colours change from frame to frame, so they are logged on the
     // timeline, without a (static) tint over them.
-    if heated {
+    if colored {
         mesh
     } else {
         mesh.with_albedo_factor([200u8, 200, 210])
     }
-}
-
-impl ToolDrawing<'_> {
-    /// The shape's version: the reshapes so far (0 for a tool that does not wear).
-    fn shape(&self) -> u64 {
-        self.wear.map_or(0, |w| w.counts.reshapes)
-    }
-}
-
-/// A worn tool's wear map under `tools/<name>/wear`, each vertex coloured by its depth below
-/// the initial surface (blue 0 to red the deepest so far): in 3D a copy of the mesh in the
-/// world (hide the body to see it), in 2D points at the outline's vertices.
-fn log_wear(
-    logger: &mut RerunLogger,
-    rec: &rerun::RecordingStream,
-    d: &ToolDrawing,
-    wear: &ToolWear,
-    dim: Dimension,
-) -> rerun::RecordingStreamResult<()> {
-    let path = format!("{}/wear", d.path);
-    let top = logger.deepest_m.max(1e-30);
-    let colors = wear.depth.iter().map(|&z| colormap(z / top));
-    let world = d.surface.vertices.iter().map(|&v| d.tool.to_world(v));
-    match dim {
-        Dimension::D2 => {
-            let spacing = d
-                .surface
-                .shortest_edges()
-                .into_iter()
-                .fold(f64::INFINITY, f64::min);
-            rec.log(
-                path.as_str(),
-                &rerun::Points2D::new(world.map(f32x2))
-                    .with_colors(colors)
-                    .with_radii([0.5 * spacing as f32])
-                    .with_draw_order(32.0),
-            )
-        }
-        Dimension::D3 => rec.log(
-            path.as_str(),
-            &rerun::Mesh3D::new(world.map(f32x3))
-                .with_triangle_indices(d.surface.facets.iter().copied())
-                .with_vertex_colors(colors),
-        ),
-    }
-    .and_then(|_| {
-        rec.log(
-            format!("{}/max_depth_mm", d.path),
-            &rerun::Scalars::single(1e3 * wear.max_depth()),
-        )
-    })
 }
 
 /// Starts the stream `mode` asks for: a recording at `recording_path` or a connection to a
@@ -721,24 +522,27 @@ pub fn open_stream(
     })
 }
 
-/// Adds the logger systems to the Output stage and logs the initial state.
+/// Adds the logger to the Output stage, with the frame's core systems and those `physics`
+/// adds to the frame's schedule, and logs the frame of the state the run starts at.
 pub fn attach_logger(
     sim: &mut Simulation,
     rec: rerun::RecordingStream,
-    interval: u64,
-    color_by: ColorBy,
+    (interval, color_by): (u64, ColorBy),
+    physics: impl FnOnce(&mut Schedule),
 ) -> Result<(), AppError> {
     sim.world
         .insert_resource(RerunLogger::new(rec, interval, color_by));
+    let mut frame = Schedule::default();
+    frame.set_executor(SingleThreadedExecutor::new());
+    frame.configure_sets(RerunSet::Style.before(RerunSet::Draw));
+    frame.add_systems((log_particles_and_walls, log_tools).in_set(RerunSet::Draw));
+    physics(&mut frame);
+    sim.world.insert_resource(RerunFrame(frame));
     sim.schedule
-        .add_systems((log_to_rerun, log_tools_to_rerun).in_set(Stage::Output));
-    for result in [
-        sim.world.run_system_once(log_to_rerun),
-        sim.world.run_system_once(log_tools_to_rerun),
-    ] {
-        result.map_err(|e| AppError(format!("Rerun logger: {e}")))?;
-    }
-    Ok(())
+        .add_systems(log_rerun_frame.in_set(Stage::Output));
+    sim.world
+        .run_system_once(log_rerun_frame)
+        .map_err(|e| AppError(format!("Rerun logger: {e}")))
 }
 
 /// Flushes the stream (bounded when streaming to a viewer) and reports what was lost. Call it

@@ -1,7 +1,9 @@
-//! The Rerun recording of a run with the thermal model and `color_by: Temperature`: particles
-//! and tools coloured by temperature on one scale, the tools' thermal nodes (2D) and mesh vertex
-//! colours (3D) on every frame, each tool's peak temperature as a time series; and a scene that
-//! asks for Temperature without a heat section is refused.
+//! What the physics add to the Rerun recording of a run. Heat, with `color_by: Temperature`:
+//! particles and tools coloured by temperature on one scale, the tools' thermal nodes (2D) and
+//! mesh vertex colours (3D) on every frame, each tool's peak temperature as a time series; and a
+//! scene that asks for Temperature without a heat section is refused. Wear: the wear map and the
+//! deepest wear on every frame, and a 3D tool's mesh logged anew after each reshape. Supports:
+//! their held particles from the first frame on.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -72,7 +74,14 @@ fn read_rows(path: &Path) -> BTreeMap<(String, String), Vec<Row>> {
 }
 
 fn run(scene: &str, steps: Option<u64>, out: &Path) -> RunSummary {
-    let file = SceneFile::load(Path::new(scene)).expect("scene loads");
+    run_file(
+        &SceneFile::load(Path::new(scene)).expect("scene loads"),
+        steps,
+        out,
+    )
+}
+
+fn run_file(file: &SceneFile, steps: Option<u64>, out: &Path) -> RunSummary {
     let opts = RunOptions {
         out: out.to_owned(),
         steps,
@@ -80,7 +89,7 @@ fn run(scene: &str, steps: Option<u64>, out: &Path) -> RunSummary {
         progress: false,
         ..RunOptions::default()
     };
-    run_scene(&file, &opts, &AtomicBool::new(false)).expect("run succeeds")
+    run_scene(file, &opts, &AtomicBool::new(false)).expect("run succeeds")
 }
 
 fn get<'a>(
@@ -219,4 +228,79 @@ fn color_by_temperature_without_a_heat_section_is_refused() {
         "{err}"
     );
     assert!(err.line > 0, "{err}");
+}
+
+#[test]
+fn a_worn_2d_tool_records_its_wear_map_on_every_frame() {
+    let out = tempfile::tempdir().unwrap();
+    let summary = run("tests/scenes/small_pick_wear_2d.ron", None, out.path());
+    let rows = read_rows(&out.path().join("recording.rrd"));
+    let n = expected_frames(summary.steps, 500);
+
+    // The map: one point per outline vertex on every frame, all at depth 0 at the start.
+    let map = frames(get(&rows, "tools/pick/wear", "Points2D:positions"));
+    let colors = frames(get(&rows, "tools/pick/wear", "Points2D:colors"));
+    assert_eq!((map.len(), colors.len()), (n, n));
+    assert_eq!(distinct(colors[0]), 1);
+    assert!(distinct(colors.last().unwrap()) > 1);
+
+    // The deepest wear (mm): 0 at the start, never shallower, the summary's at the end.
+    let depth = frames(get(&rows, "tools/pick/max_depth_mm", "Scalars:scalars"));
+    let depth: Vec<f64> = depth.iter().map(|r| r.numbers[0]).collect();
+    assert_eq!(depth.len(), n);
+    assert_eq!(depth[0], 0.0);
+    assert!(depth.windows(2).all(|w| w[1] >= w[0]), "{depth:?}");
+    assert!(*depth.last().unwrap() > 0.0, "{depth:?}");
+}
+
+#[test]
+fn a_worn_3d_tool_logs_its_mesh_again_after_each_reshape() {
+    let out = tempfile::tempdir().unwrap();
+    let path = Path::new("tests/scenes/small_pick_heat_3d.ron");
+    let text = std::fs::read_to_string(path).unwrap();
+    let end = text.rfind(')').unwrap();
+    let worn = format!(
+        "{}    wear: (acceleration: 1.0e6, reshape: (interval: 100)),\n)",
+        &text[..end]
+    );
+    let file = SceneFile::parse(path, worn).expect("scene parses");
+    // The pick reaches the rock after about 1 500 steps.
+    let summary = run_file(&file, Some(4000), out.path());
+    let rows = read_rows(&out.path().join("recording.rrd"));
+    let n = expected_frames(summary.steps, 200);
+
+    // The body's mesh is on the timeline (it changes), logged at the first frame and again
+    // at the frames after reshapes, never more often than once a frame.
+    let meshes = get(&rows, "tools/pick/body", "Mesh3D:vertex_positions");
+    assert!(meshes.iter().all(|r| r.step.is_some()));
+    let wear = serde_json::to_string(&summary.physics).unwrap();
+    assert!(
+        meshes.len() > 1 && meshes.len() <= n,
+        "{} meshes; {wear}",
+        meshes.len()
+    );
+    assert_eq!(meshes[0].step, Some(0));
+    // Heated too: its vertex colours on every frame, one per vertex of the mesh of that frame.
+    let colors = get(&rows, "tools/pick/body", "Mesh3D:vertex_colors");
+    assert_eq!(colors.len(), n);
+    let last_mesh = meshes.last().unwrap();
+    assert_eq!(colors.last().unwrap().len, last_mesh.len);
+    // The wear map, a mesh in the world, on every frame.
+    assert_eq!(
+        frames(get(&rows, "tools/pick/wear", "Mesh3D:vertex_positions")).len(),
+        n
+    );
+}
+
+#[test]
+fn held_particles_are_recorded_from_the_first_frame() {
+    let out = tempfile::tempdir().unwrap();
+    let file = SceneFile::load(Path::new("scenes/lab_pick_2d_quick.ron")).unwrap();
+    let summary = run_file(&file, Some(1000), out.path());
+    let rows = read_rows(&out.path().join("recording.rrd"));
+    let held = frames(get(&rows, "supports/base", "Points2D:positions"));
+    let interval = file.scene.output.rerun_interval;
+    assert_eq!(held.len(), expected_frames(summary.steps, interval));
+    assert_eq!(held[0].step, Some(0));
+    assert!(held[0].len > 0);
 }
