@@ -7,8 +7,7 @@ use std::sync::atomic::AtomicBool;
 
 use rockcut::run::RerunMode;
 use rockcut::run::{run_scene, RunOptions};
-use rockcut::scene::heat_section::heat_plugin;
-use rockcut::scene::setup::prepare;
+use rockcut::scene::setup::ready;
 use rockcut::scene::SceneFile;
 use rockcut_systems::heat::{HeatLedger, Thermal, ToolThermal};
 use rockcut_systems::stages::FrozenMechanics;
@@ -87,11 +86,9 @@ fn temperatures(scene: &str, threads: usize) -> (Vec<f64>, Vec<f64>) {
         .unwrap();
     pool.install(|| {
         let file = SceneFile::load(Path::new(scene)).unwrap();
-        let prepared = prepare(&file).unwrap();
-        let steps = prepared.steps / 2;
-        let mut sim = Simulation::new(prepared.setup);
-        let heat = heat_plugin(&file, &sim).unwrap().unwrap();
-        sim.add_physics(heat);
+        let ready = ready(&file).unwrap();
+        let steps = ready.steps / 2;
+        let mut sim = ready.sim;
         for _ in 0..steps {
             sim.step();
         }
@@ -197,10 +194,9 @@ fn a_thermal_horizon_continues_the_cut_to_a_minute_of_cutting() {
 #[test]
 fn a_frozen_cut_conducts_but_makes_no_more_friction_heat() {
     let file = SceneFile::load(Path::new("tests/scenes/small_pick_heat_2d.ron")).unwrap();
-    let prepared = prepare(&file).unwrap();
-    let steps = prepared.steps / 2;
-    let mut sim = Simulation::new(prepared.setup);
-    sim.add_physics(heat_plugin(&file, &sim).unwrap().unwrap());
+    let ready = ready(&file).unwrap();
+    let steps = ready.steps / 2;
+    let mut sim = ready.sim;
     let tool = sim.world.resource::<ToolOrder>().0[0];
     let sliding_work = |sim: &Simulation| -> f64 {
         let contacts = sim.world.get::<ToolContacts>(tool).unwrap();

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use rockcut::scene::setup::{prepare, ready};
+use rockcut::scene::setup::ready;
 use rockcut::scene::{SceneError, SceneFile};
 
 const GOOD: &str = include_str!("scenes/small_compression_2d.ron");
@@ -17,7 +17,7 @@ fn error(from: &str, to: &str, line: usize) -> String {
     let text = GOOD.replacen(from, to, 1);
     let err = match parse(&text) {
         Err(e) => e,
-        Ok(file) => match prepare(&file) {
+        Ok(file) => match ready(&file) {
             Err(e) => e,
             Ok(_) => panic!("{to:?} was accepted"),
         },

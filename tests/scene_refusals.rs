@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use rockcut::scene::setup::prepare;
+use rockcut::scene::setup::ready;
 use rockcut::scene::{SceneError, SceneFile};
 
 const PICK: &str = include_str!("scenes/small_pick_2d.ron");
@@ -15,7 +15,7 @@ fn refusal_in(text: &str, from: &str, to: &str) -> SceneError {
     assert!(text.contains(from), "fixture lacks {from:?}");
     let edited = text.replacen(from, to, 1);
     let started = Instant::now();
-    let result = SceneFile::parse(Path::new("bad.ron"), edited).and_then(|f| prepare(&f));
+    let result = SceneFile::parse(Path::new("bad.ron"), edited).and_then(|f| ready(&f));
     assert!(
         started.elapsed() < Duration::from_secs(20),
         "{to:?} took {:?} to refuse",

@@ -6,7 +6,9 @@
 //! - The particles whose surface lies within one largest radius of the bottom or top face are
 //!   held at the cold and the hot temperature; the others start on the linear profile between
 //!   them. The particles stand still at their packed positions (no mechanics), nothing
-//!   convects, and only the thermal problem advances (the mechanical stages skipped: [`FrozenMechanics`]).
+//!   convects, and only the thermal problem advances (the mechanical stages skipped). The held
+//!   layers and the frozen mechanics are the test scene's `heat` section ([`conductivity_heat`]):
+//!   the test's simulation comes from `ready`, as every scene's.
 //! - It runs in windows of the specimen's slowest relaxation time L²ρc/(π²k) until the heat
 //!   the hot layer gives and the cold layer takes agree within 0.1 % and the measured
 //!   conductivity has changed by less than 0.1 % since the previous window. (Agreement of the
@@ -33,25 +35,26 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use rockcut_systems::heat::{
-    pair_conductances, HeatLedger, HeatParameters, HeatPlugin, Partition, Thermal, ThermalInterval,
-    ThermalSolid,
-};
+use rockcut_systems::heat::{pair_conductances, HeatLedger, Thermal};
 use rockcut_systems::packing::PackingStats;
 use rockcut_systems::parallel::on_pool_worker;
 use rockcut_systems::params::{Dimension, SimClock};
 use rockcut_systems::particles::Particles;
-use rockcut_systems::stages::FrozenMechanics;
 use rockcut_systems::Simulation;
 
 use crate::csv_table::table_with_header;
 use crate::error::AppError;
 use crate::files::{write_atomic, write_files_into};
 use crate::lab::series::{specimen_files, specimen_folder, specimen_series, Scatter, COLORS};
-use crate::lab::{specimen_simulation, LabOverrides, LabTest, Specimen};
-use crate::scene::heat_section::RockThermalSpec;
-use crate::scene::material_file::{to_ron, MaterialFile, RockMaterial};
-use crate::scene::Positive;
+use crate::lab::{specimen_simulation_with, LabOverrides, LabTest, Specimen};
+use crate::scene::heat_section::{
+    HeatSection, HeldTemperature, MechanicsSpec, PartitionSpec, RockThermalSpec, SubstepFraction,
+    ThermalStepSpec,
+};
+use crate::scene::material_file::{to_ron, MaterialFile};
+use crate::scene::setup::SpecimenSlots;
+use crate::scene::supports_section::{select, Face, SupportRegion};
+use crate::scene::{NonNegative, Positive, UnitFraction};
 use crate::view::plot::{LinePlot, Series};
 
 /// Relative agreement of the heat flows in and out, and relative change of k_eff between two
@@ -302,7 +305,8 @@ struct Layout {
 }
 
 impl Layout {
-    fn of(p: &Particles, spec: &Specimen, dim: Dimension) -> Self {
+    /// The layout of the specimen `p` whose layers `[bottom, top]` the heat section holds.
+    fn of(p: &Particles, spec: &Specimen, dim: Dimension, held: [Vec<usize>; 2]) -> Self {
         let n = p.len();
         let ys: Vec<f64> = p.position.iter().map(|x| x.y).collect();
         let r_max = p.radius.iter().cloned().fold(0.0, f64::max);
@@ -313,12 +317,7 @@ impl Layout {
             .map(|i| ys[i] + p.radius[i])
             .fold(f64::NEG_INFINITY, f64::max);
         let (section, axis) = section_and_axis(p, spec, dim);
-        let bottom: Vec<usize> = (0..n)
-            .filter(|&i| ys[i] - p.radius[i] - y_lo <= r_max)
-            .collect();
-        let top: Vec<usize> = (0..n)
-            .filter(|&i| y_hi - ys[i] - p.radius[i] <= r_max)
-            .collect();
+        let [bottom, top] = held;
         let height = y_hi - y_lo;
         let band = |y0: f64| -> Vec<usize> {
             (0..n)
@@ -351,15 +350,6 @@ impl Layout {
             || self.gauge_y[1] - self.gauge_y[0] < 2.0 * self.r_max)
     }
 
-    /// The held particles and their temperatures.
-    fn held(&self, cold: f64, hot: f64) -> Vec<(usize, f64)> {
-        self.bottom
-            .iter()
-            .map(|&i| (i, cold))
-            .chain(self.top.iter().map(|&i| (i, hot)))
-            .collect()
-    }
-
     /// The mean heights of the cold and the hot layer.
     fn held_heights(&self) -> (f64, f64) {
         (
@@ -385,35 +375,47 @@ impl Layout {
     }
 }
 
-/// The heat model of the test: the held particles at their temperatures, the others
-/// conducting at `k_particles`, nothing convecting.
-fn heat_plugin(
-    material: &RockMaterial,
-    thermal: &RockThermalSpec,
-    k_particles: f64,
-    cold: f64,
-    fixed: Vec<(usize, f64)>,
-) -> HeatPlugin {
-    HeatPlugin {
-        parameters: HeatParameters {
-            initial_c: cold,
-            ambient_c: cold,
-            chi: 0.0,
-            partition: Partition::Effusivity,
-            rock_convection: 0.0,
-            tool_convection: 0.0,
-            interval: ThermalInterval::Every(1),
-            // A steady state needs no transient accuracy: the stable explicit step.
-            substep_fraction: 0.5,
-        },
-        rock: vec![ThermalSolid {
-            density: material.micro.density.0,
-            conductivity: k_particles,
-            specific_heat: thermal.specific_heat_j_per_kg_k.0,
-        }],
-        tools: Vec::new(),
-        fixed,
+/// The test's `heat` section: the bottom and the top layer (the particles whose surface lies
+/// within one largest radius of the specimen's bottom and top face) held at `cold` and `hot`,
+/// everything else starting at `cold`; no friction heat, nothing convecting, a thermal step
+/// every step at the stable sub-step (a steady state needs no transient accuracy), and the
+/// mechanics frozen.
+fn conductivity_heat(layers: [SupportRegion; 2], cold: f64, hot: f64) -> HeatSection {
+    let [bottom, top] = layers;
+    HeatSection {
+        initial_c: cold,
+        ambient_c: cold,
+        chi: UnitFraction(0.0),
+        partition: PartitionSpec::Effusivity,
+        rock_convection_w_per_m2_k: NonNegative(0.0),
+        tool_convection_w_per_m2_k: NonNegative(0.0),
+        thermal_step: ThermalStepSpec::Every(1),
+        substep_fraction: SubstepFraction(0.5),
+        held: vec![
+            HeldTemperature {
+                region: bottom,
+                temperature_c: cold,
+            },
+            HeldTemperature {
+                region: top,
+                temperature_c: hot,
+            },
+        ],
+        mechanics: MechanicsSpec::Frozen,
+        tools: Default::default(),
+        horizon: None,
     }
+}
+
+/// The held layers' regions: the bottom and the top face of the specimen, one largest radius
+/// of `file`'s packing deep.
+fn held_layers(file: &MaterialFile) -> [SupportRegion; 2] {
+    let (_, r_max) = file.radius_range();
+    [Face::YMin, Face::YMax].map(|face| SupportRegion::Face {
+        face,
+        depth: Positive(r_max),
+        specimen: 0,
+    })
 }
 
 /// Starts the free particles on the linear profile between the held layers, so that only the
@@ -511,9 +513,21 @@ impl<'a> ConductivityRun<'a> {
         let thermal = thermal_of(file)?;
         let (cold, hot) = (opts.cold_c, opts.hot_c);
         check_temperatures(cold, hot)?;
-        let (spec, ready, _) = specimen_simulation(file, LabTest::Ucs)?;
+        let layers = held_layers(file);
+        let heat = conductivity_heat(layers.clone(), cold, hot);
+        let (spec, ready, _) = specimen_simulation_with(file, LabTest::Ucs, |scene| {
+            for m in scene.materials.values_mut() {
+                m.thermal = Some(thermal);
+            }
+            scene.sections.insert::<HeatSection>(heat);
+        })?;
         let (packing, mut sim) = (ready.packings[0], ready.sim);
-        let layout = Layout::of(sim.particles(), &spec, file.material.dimension);
+        let slots = &sim.world.resource::<SpecimenSlots>().0;
+        let held = layers.each_ref().map(|region| {
+            let particles = select(region, sim.particles(), slots);
+            particles.into_iter().map(|i| i as usize).collect()
+        });
+        let layout = Layout::of(sim.particles(), &spec, file.material.dimension, held);
         if !layout.fits() {
             return Err(AppError(format!(
                 "{}: the specimen ({} particles, {:.4} m high) is too small for the conductivity test's held layers and gauges; use a larger lab.ucs_width (--size) or smaller radii",
@@ -523,15 +537,6 @@ impl<'a> ConductivityRun<'a> {
             )));
         }
         let k_particles = thermal.conductivity_w_per_m_k.0 * thermal.conductivity_factor.0;
-        let fixed = layout.held(cold, hot);
-        sim.add_physics(heat_plugin(
-            &file.material,
-            &thermal,
-            k_particles,
-            cold,
-            fixed,
-        ));
-        sim.world.insert_resource(FrozenMechanics);
         let pairs = pair_conductances(&sim);
         let capacity = start_on_linear_profile(&mut sim, &layout, cold, hot);
         let relaxation = Relaxation::of(&layout, capacity);

@@ -420,8 +420,19 @@ pub(crate) fn specimen_simulation(
     file: &MaterialFile,
     test: LabTest,
 ) -> Result<(Specimen, Ready, f64), AppError> {
+    specimen_simulation_with(file, test, |_| {})
+}
+
+/// [`specimen_simulation`] of the test's scene after `complete` added to it (the conductivity
+/// test's heat section).
+pub(crate) fn specimen_simulation_with(
+    file: &MaterialFile,
+    test: LabTest,
+    complete: impl FnOnce(&mut Scene),
+) -> Result<(Specimen, Ready, f64), AppError> {
     let spec = specimen(&file.material, test);
-    let scene = lab_scene(&file.material, test, &spec);
+    let mut scene = lab_scene(&file.material, test, &spec);
+    complete(&mut scene);
     // Errors of the generated scene point into the material file, where its fields come from.
     let scene_file = SceneFile {
         path: file.path.clone(),

@@ -11,8 +11,8 @@ use crate::scene::{SceneError, SceneFile};
 
 /// The physics the application knows, in the order their plugins are added.
 pub const REGISTRY: &[&dyn AppPhysics] = &[
-    &crate::scene::fracture_section::Fracture,
     &crate::scene::supports_section::Supports,
+    &crate::scene::fracture_section::Fracture,
     &crate::scene::energy_section::Energy,
     &crate::scene::element_tools::ElementTools,
     &crate::scene::heat_section::Heat,

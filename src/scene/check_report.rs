@@ -2,6 +2,9 @@
 //! the same way (so that `check` refuses what `run` refuses, with the same message), described
 //! line by line: specimens, bonds, supports, bond laws, memory, walls, tools and the time step.
 
+use rockcut_systems::supports::{Support, SupportOrder};
+use rockcut_systems::Simulation;
+
 use crate::scene::checks::{bytes_per_particle, max_particles};
 use crate::scene::setup::{prepare, with_physics, Prepared};
 use crate::scene::{SceneError, SceneFile};
@@ -28,11 +31,34 @@ pub fn check_report(file: &SceneFile) -> Result<Vec<String>, SceneError> {
     lines.push(format!("  damping        {:?}", setup.damping));
     // The physics sections refuse here what they would refuse at the start of a run: tool
     // material files, thermal lattices, wear refinements and accelerations.
-    with_physics(file, prepared)?;
+    let ready = with_physics(file, prepared)?;
+    let after_bonds = lines
+        .iter()
+        .position(|l| l.starts_with("  bonds"))
+        .map_or(lines.len(), |k| k + 1);
+    lines.splice(after_bonds..after_bonds, support_lines(&ready.sim));
     Ok(lines)
 }
 
-/// The specimens, bonds, supports, bond laws and memory.
+/// The supports the scene's `supports` built, in their order.
+fn support_lines(sim: &Simulation) -> Vec<String> {
+    let Some(order) = sim.world.get_resource::<SupportOrder>() else {
+        return Vec::new();
+    };
+    let supports = order.0.iter().filter_map(|&e| sim.world.get::<Support>(e));
+    supports
+        .map(|support| {
+            format!(
+                "  support        \"{}\": {} particles, velocity {} m/s",
+                support.name,
+                support.particles.len(),
+                support.velocity
+            )
+        })
+        .collect()
+}
+
+/// The specimens, bonds, bond laws and memory.
 fn rock_lines(file: &SceneFile, prepared: &Prepared) -> Vec<String> {
     let s = &file.scene;
     let setup = &prepared.setup;
@@ -44,14 +70,6 @@ fn rock_lines(file: &SceneFile, prepared: &Prepared) -> Vec<String> {
         ));
     }
     lines.push(format!("  bonds          {}", setup.bonds.list.len()));
-    for support in prepared.supports.iter().flat_map(|s| &s.0) {
-        lines.push(format!(
-            "  support        \"{}\": {} particles, velocity {} m/s",
-            support.name,
-            support.particles.len(),
-            support.velocity
-        ));
-    }
     for (name, m) in &s.materials {
         if let Some(fracture) = m.fracture {
             lines.push(format!(

@@ -15,6 +15,7 @@ use rockcut_systems::heat::{
     HeatParameters, HeatPlugin, Partition, Thermal, ThermalInterval, ThermalSolid, TipMaterial,
     ToolThermal, SUBSTEP_FRACTION,
 };
+use rockcut_systems::stages::FrozenMechanics;
 use rockcut_systems::tool_geometry::ToolSurface;
 use rockcut_systems::{Simulation, Stage};
 
@@ -27,6 +28,8 @@ use crate::run::heat_output::{
     record_temperatures, steady_heating_rates, HeatFigures, HeatSummary, TemperatureHistory,
 };
 use crate::run::horizon_output::{log_horizons, run_horizons, Horizons};
+use crate::scene::setup::SpecimenSlots;
+use crate::scene::supports_section::{select, SupportRegion};
 use crate::scene::tool_material::{TipSpec, ToolMaterial};
 use crate::scene::{
     ColorBy, NonNegative, Positive, SafetyFactor, SceneError, SceneFile, UnitFraction,
@@ -54,6 +57,10 @@ impl AppPhysics for Heat {
     fn build(&self, file: &SceneFile, sim: &mut Simulation) -> Result<(), SceneError> {
         if let Some(heat) = heat_plugin(file, sim)? {
             sim.add_physics(heat);
+        }
+        let section = file.scene.section::<HeatSection>();
+        if section.is_some_and(|h| h.mechanics == MechanicsSpec::Frozen) {
+            sim.world.insert_resource(FrozenMechanics);
         }
         Ok(())
     }
@@ -193,6 +200,19 @@ pub struct HeatSection {
     pub tool_convection_w_per_m2_k: NonNegative,
     #[serde(default)]
     pub thermal_step: ThermalStepSpec,
+    /// The longest conduction sub-step, as a fraction of the shortest relaxation time C/(ΣH +
+    /// hA): 0.02 keeps the fastest mode's decay within about 1 %; a steady-state problem may
+    /// take up to 0.5.
+    #[serde(default = "substep_fraction")]
+    pub substep_fraction: SubstepFraction,
+    /// Particles held at a temperature throughout (fixed-temperature boundaries): each region
+    /// as a support's.
+    #[serde(default)]
+    pub held: Vec<HeldTemperature>,
+    /// `Frozen`: the particles stay where the packing left them and only the thermal problem
+    /// advances (the mechanical stages are skipped), as in `rockcut lab conductivity`.
+    #[serde(default)]
+    pub mechanics: MechanicsSpec,
     /// Every tool of the scene, by name: its thermal material.
     pub tools: BTreeMap<String, ToolHeatSpec>,
     /// After the cut, each tool's thermal body continued alone for seconds to minutes of
@@ -211,6 +231,46 @@ fn unit_fraction() -> UnitFraction {
 
 fn still_air() -> NonNegative {
     NonNegative(10.0)
+}
+
+fn substep_fraction() -> SubstepFraction {
+    SubstepFraction(SUBSTEP_FRACTION)
+}
+
+/// A conduction sub-step fraction: above 0, at most 0.5 (explicit Euler is stable below 1).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(try_from = "f64")]
+pub struct SubstepFraction(pub f64);
+
+impl TryFrom<f64> for SubstepFraction {
+    type Error = String;
+    fn try_from(v: f64) -> Result<Self, String> {
+        if v > 0.0 && v <= 0.5 {
+            Ok(Self(v))
+        } else {
+            Err(format!(
+                "{v} is not a sub-step fraction: give a number above 0 and at most 0.5 (default 0.02)"
+            ))
+        }
+    }
+}
+
+/// Particles held at a temperature: those of `region` (a support's region) at `temperature_c`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeldTemperature {
+    pub region: SupportRegion,
+    /// °C
+    pub temperature_c: f64,
+}
+
+/// Whether the mechanics run beside the heat.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+pub enum MechanicsSpec {
+    #[default]
+    Running,
+    /// Only the thermal problem advances.
+    Frozen,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
@@ -275,7 +335,7 @@ impl HeatSection {
                 },
                 ThermalStepSpec::Every(n) => ThermalInterval::Every(n),
             },
-            substep_fraction: SUBSTEP_FRACTION,
+            substep_fraction: self.substep_fraction.0,
         }
     }
 }
@@ -294,7 +354,13 @@ fn check(file: &SceneFile) -> Result<(), SceneError> {
         return Ok(());
     };
     let at = |message: String| file.error_at("heat", 0, message);
-    for (value, name) in [(heat.initial_c, "initial_c"), (heat.ambient_c, "ambient_c")] {
+    let held = heat.held.iter().enumerate();
+    let held = held.map(|(k, h)| (h.temperature_c, format!("held[{k}].temperature_c")));
+    let temperatures = [
+        (heat.initial_c, "initial_c".into()),
+        (heat.ambient_c, "ambient_c".into()),
+    ];
+    for (value, name) in temperatures.into_iter().chain(held) {
         if !(value.is_finite() && value > -273.15) {
             return Err(at(format!(
                 "heat.{name} = {value} °C is below absolute zero or not a number; give a temperature such as 20"
@@ -411,6 +477,35 @@ pub fn heat_plugin(file: &SceneFile, sim: &Simulation) -> Result<Option<HeatPlug
         parameters: heat.parameters(),
         rock,
         tools,
-        fixed: Vec::new(),
+        fixed: held_temperatures(file, heat, sim)?,
     }))
+}
+
+/// The particles the `held` regions hold and their temperatures, in the order listed; a
+/// region that holds no particle, or a particle held at two temperatures, is refused.
+fn held_temperatures(
+    file: &SceneFile,
+    heat: &HeatSection,
+    sim: &Simulation,
+) -> Result<Vec<(usize, f64)>, SceneError> {
+    let slots = &sim.world.resource::<SpecimenSlots>().0;
+    let mut held_at: BTreeMap<usize, f64> = BTreeMap::new();
+    let mut fixed = Vec::new();
+    for (k, h) in heat.held.iter().enumerate() {
+        let at = |m: String| file.error_at_or("held", "heat", format!("heat.held[{k}]: {m}"));
+        let particles = select(&h.region, sim.particles(), slots);
+        if particles.is_empty() {
+            return Err(at("its region holds no particle; move or enlarge it (a Face's depth should be at least a particle diameter)".into()));
+        }
+        for i in particles.into_iter().map(|i| i as usize) {
+            match held_at.insert(i, h.temperature_c) {
+                Some(t) if t != h.temperature_c => {
+                    return Err(at(format!("particle {i} is also held at {t} °C; a particle has one temperature: make the regions disjoint")))
+                }
+                Some(_) => {}
+                None => fixed.push((i, h.temperature_c)),
+            }
+        }
+    }
+    Ok(fixed)
 }

@@ -11,11 +11,9 @@ use rockcut_systems::walls::Wall;
 use rockcut_systems::{bonds::Bonds, AssemblySetup, Simulation};
 
 use crate::scene::packing_file::SpecimenPacking;
-use crate::scene::supports_section::support_physics;
 use crate::scene::tool_build::build_tool;
 use crate::scene::tool_frame::ToolFrame;
 use crate::scene::{DtSpec, EndSpec, MotionSpec, Restitution, SceneError, SceneFile};
-use rockcut_systems::supports::SupportPhysics;
 
 /// A scene turned into a simulation setup, with what the user should know about it.
 pub struct Prepared {
@@ -31,12 +29,17 @@ pub struct Prepared {
     pub material_names: Vec<String>,
     /// Bond moments, when a material has `moments` (they set the critical time step).
     pub bond_moments: Option<BondMomentPhysics>,
-    /// The supports plugin, when the scene has supports.
-    pub supports: Option<SupportPhysics>,
+    /// Each specimen's particle slots.
+    pub specimens: Vec<std::ops::Range<usize>>,
 }
 
-/// The scene's rock packed and bonded, its supports, walls and tools built and its time step
-/// chosen; refusals name their place in the scene file.
+/// Each specimen's particle slots, for the physics that hold regions of a specimen (supports,
+/// heat's held temperatures) to find their particles.
+#[derive(bevy_ecs::prelude::Resource, Clone, Debug)]
+pub struct SpecimenSlots(pub Vec<std::ops::Range<usize>>);
+
+/// The scene's rock packed and bonded, its walls and tools built and its time step chosen;
+/// refusals name their place in the scene file.
 pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
     let scene = &file.scene;
     let dim = scene.dimension;
@@ -51,7 +54,6 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
         &materials.list,
     );
     let bonds = bond_specimens(file, &particles, &materials, &rock.ranges);
-    let supports = support_physics(file, &particles, &rock.ranges)?;
     let r_max = particles.radius.iter().cloned().fold(0.0, f64::max);
     let (tools, tool_frames): (Vec<_>, Vec<_>) = (scene.tools.iter().enumerate())
         .map(|(k, spec)| build_tool(file, k, spec, 2.0 * r_max))
@@ -96,7 +98,7 @@ pub fn prepare(file: &SceneFile) -> Result<Prepared, SceneError> {
         steps,
         material_names,
         bond_moments,
-        supports,
+        specimens: rock.ranges,
     })
 }
 
@@ -309,9 +311,7 @@ pub fn with_physics(file: &SceneFile, prepared: Prepared) -> Result<Ready, Scene
     if let Some(moments) = prepared.bond_moments {
         sim.add_physics(moments);
     }
-    if let Some(supports) = prepared.supports {
-        sim.add_physics(supports);
-    }
+    sim.world.insert_resource(SpecimenSlots(prepared.specimens));
     crate::physics::registry::build_all(file, &mut sim)?;
     Ok(Ready {
         sim,

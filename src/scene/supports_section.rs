@@ -17,6 +17,7 @@ use rockcut_systems::Simulation;
 use crate::error::AppError;
 use crate::physics::{AppPhysics, SummaryEntry};
 use crate::run::output::{ForceHistory, WallSeries};
+use crate::scene::setup::SpecimenSlots;
 use crate::scene::{Positive, SceneError, SceneFile};
 use crate::view::plot::LinePlot;
 use crate::view::report_kit::{
@@ -24,8 +25,8 @@ use crate::view::report_kit::{
 };
 use crate::view::rerun_log::{RerunLogger, RerunSet};
 
-/// The supports' checks, summary entry and viewer; their plugin is built with the rock they
-/// hold ([`support_physics`]), and their reactions are recorded with the forces.
+/// The supports' checks, plugin, summary entry and viewer; their reactions are recorded with
+/// the forces.
 pub struct Supports;
 
 impl AppPhysics for Supports {
@@ -35,6 +36,14 @@ impl AppPhysics for Supports {
 
     fn check(&self, file: &SceneFile) -> Result<(), SceneError> {
         check_supports(file)
+    }
+
+    fn build(&self, file: &SceneFile, sim: &mut Simulation) -> Result<(), SceneError> {
+        let slots = &sim.world.resource::<SpecimenSlots>().0;
+        if let Some(supports) = support_physics(file, sim.particles(), slots)? {
+            sim.add_physics(supports);
+        }
+        Ok(())
     }
 
     fn summary(&self, sim: &Simulation) -> Option<Arc<dyn SummaryEntry>> {
@@ -123,7 +132,7 @@ impl Face {
 }
 
 /// The particle slots `region` holds; `specimens` are the slot ranges of the specimens.
-fn select(region: &SupportRegion, p: &Particles, specimens: &[Range<usize>]) -> Vec<u32> {
+pub fn select(region: &SupportRegion, p: &Particles, specimens: &[Range<usize>]) -> Vec<u32> {
     match *region {
         SupportRegion::Box { min, max } => (0..p.len())
             .filter(|&i| p.position[i].cmpge(min).all() && p.position[i].cmple(max).all())
