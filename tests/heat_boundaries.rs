@@ -103,13 +103,9 @@ fn a_region_that_holds_nothing_or_a_particle_twice_is_refused() {
         "{err}"
     );
     let too_coarse = scene("").replace("substep_fraction: 0.5", "substep_fraction: 0.7");
-    let err = SceneFile::parse(Path::new("held.ron"), too_coarse)
-        .err()
-        .expect("refused");
+    let err = SceneFile::parse(Path::new("held.ron"), too_coarse).expect_err("refused");
     assert!(err.to_string().contains("at most 0.5"), "{err}");
     let frozen_below_zero = scene("").replace("temperature_c: 120.0", "temperature_c: -300.0");
-    let err = SceneFile::parse(Path::new("held.ron"), frozen_below_zero)
-        .err()
-        .expect("refused");
+    let err = SceneFile::parse(Path::new("held.ron"), frozen_below_zero).expect_err("refused");
     assert!(err.to_string().contains("held[1].temperature_c"), "{err}");
 }

@@ -514,7 +514,7 @@ impl<'a> ConductivityRun<'a> {
         let (cold, hot) = (opts.cold_c, opts.hot_c);
         check_temperatures(cold, hot)?;
         let layers = held_layers(file);
-        let heat = conductivity_heat(layers.clone(), cold, hot);
+        let heat = conductivity_heat(layers, cold, hot);
         let (spec, ready, _) = specimen_simulation_with(file, LabTest::Ucs, |scene| {
             for m in scene.materials.values_mut() {
                 m.thermal = Some(thermal);
