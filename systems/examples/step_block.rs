@@ -7,7 +7,9 @@
 //!
 //! Arguments: dimension (2 or 3), particles, bond gap, steps, and `parts` for the time of each
 //! part of the step. Prints the step rate. With `SORT=1` in the environment the particles are
-//! renumbered by cell before bonding (the memory-locality experiment). The packing
+//! renumbered by cell before bonding (the memory-locality experiment); with `FLUNG=N`, N of
+//! them are thrown up to a metre off after bonding (fragments in flight, for the neighbour
+//! grid; their bonds break in the first step). The packing
 //! (most of the time of a short run) is kept in the system's temporary folder for the next run.
 
 use std::time::Instant;
@@ -22,7 +24,9 @@ use rockcut_systems::contacts::contact_forces;
 use rockcut_systems::dim::{Dim, Planar, Spatial};
 use rockcut_systems::integration::integrate;
 use rockcut_systems::interaction::apply_pair_forces;
-use rockcut_systems::neighbours::update_neighbours;
+use rockcut_systems::bonds::Bonds;
+use rockcut_systems::contacts::Contacts;
+use rockcut_systems::neighbours::{update_neighbours, NeighbourList};
 use rockcut_systems::params::Dimension;
 use rockcut_systems::particles::Particles;
 use rockcut_systems::Simulation;
@@ -41,6 +45,7 @@ fn main() {
     let count = setup.particles.len();
     let bonds = setup.bonds.list.len();
     let mut sim = Simulation::new(setup);
+    fling(&mut sim);
     let started = Instant::now();
     for _ in 0..steps {
         sim.step();
@@ -73,6 +78,9 @@ fn print_parts<D: Dim>(sim: &mut Simulation, steps: usize) {
     time("neighbours (check, rebuild)", &mut |w| {
         w.run_system_once(update_neighbours).unwrap()
     });
+    time("neighbour rebuild (forced)", &mut |w| {
+        w.run_system_once(rebuild_neighbours).unwrap()
+    });
     time("bond law", &mut |w| {
         w.run_system_once(bond_forces::<D>).unwrap()
     });
@@ -85,6 +93,33 @@ fn print_parts<D: Dim>(sim: &mut Simulation, steps: usize) {
     time("integration", &mut |w| {
         w.run_system_once(integrate::<D>).unwrap()
     });
+}
+
+/// Throws `FLUNG` particles (every 97th) to a metre off along a spiral, when asked.
+fn fling(sim: &mut Simulation) {
+    let flung: usize = std::env::var("FLUNG").map_or(0, |v| v.parse().expect("FLUNG: a count"));
+    let depth = match *sim.world.resource::<Dimension>() {
+        Dimension::D2 => 0.0,
+        Dimension::D3 => 0.5,
+    };
+    let mut p = sim.particles_mut();
+    let n = p.len();
+    for k in 0..flung.min(n / 97) {
+        let angle = k as f64;
+        let reach = 0.2 + 0.8 * k as f64 / flung as f64;
+        let off = DVec3::new(angle.cos(), angle.sin(), depth * angle.cos()) * reach;
+        p.position[97 * k] += off;
+    }
+}
+
+/// Rebuilds the Verlet list whether or not the skin criterion asks for it.
+fn rebuild_neighbours(
+    dim: Res<Dimension>,
+    mut assembly: Query<(&Particles, &Bonds, &mut Contacts, &mut NeighbourList)>,
+) {
+    for (particles, bonds, mut contacts, mut list) in &mut assembly {
+        list.rebuild(*dim, particles, Some(bonds), &mut contacts);
+    }
 }
 
 /// The block's packing from the temporary folder, packed and stored there the first time.

@@ -23,20 +23,24 @@ pub struct CellGrid {
 }
 
 impl CellGrid {
-    /// A grid with cells of at least `min_cell` (m). If the particles spread so far that the
-    /// grid would exceed about 8 cells per particle, cells grow to keep memory O(N).
+    /// A grid with cells of at least `min_cell` (m), over the particles' bounding box. Where that
+    /// box would need more than about 8 cells per particle, the grid covers the bulk instead
+    /// ([`bulk_box`]: a few fragments thrown far off would otherwise coarsen every cell), and
+    /// the particles outside it fall into its boundary cells; only if the bulk itself is that
+    /// sparse do the cells grow, to keep memory O(N).
     pub fn build(positions: &[DVec3], min_cell: f64, dim: Dimension) -> Self {
-        let (mut lo, mut hi) = (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN));
-        for &x in positions {
-            lo = lo.min(x);
-            hi = hi.max(x);
-        }
-        if positions.is_empty() {
-            (lo, hi) = (DVec3::ZERO, DVec3::ZERO);
-        }
-        let extent = (hi - lo).max(DVec3::splat(min_cell));
         let d = dim.spatial_dims();
         let budget = (8 * positions.len()).max(64) as f64;
+        let cells_over = |(lo, hi): (DVec3, DVec3)| -> f64 {
+            let extent = (hi - lo).max(DVec3::splat(min_cell));
+            extent.to_array()[..d].iter().map(|e| e / min_cell).product()
+        };
+        let mut bounds = bounding_box(positions);
+        if cells_over(bounds) > budget {
+            bounds = bulk_box(positions, d);
+        }
+        let (lo, hi) = bounds;
+        let extent = (hi - lo).max(DVec3::splat(min_cell));
         let volume: f64 = extent.to_array()[..d].iter().product();
         let cell = min_cell.max((volume / budget).powf(1.0 / d as f64));
         let mut dims = [1usize; 3];
@@ -70,6 +74,11 @@ impl CellGrid {
         grid
     }
 
+    /// The cells' edge (m).
+    pub fn cell(&self) -> f64 {
+        self.cell
+    }
+
     fn coords(&self, x: DVec3) -> [usize; 3] {
         cell_coords(x, self.origin, self.cell, self.dims)
     }
@@ -95,6 +104,35 @@ impl CellGrid {
             }
         }
     }
+}
+
+/// The smallest box holding every particle (zero without particles).
+fn bounding_box(positions: &[DVec3]) -> (DVec3, DVec3) {
+    if positions.is_empty() {
+        return (DVec3::ZERO, DVec3::ZERO);
+    }
+    let start = (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN));
+    positions
+        .iter()
+        .fold(start, |(lo, hi), &x| (lo.min(x), hi.max(x)))
+}
+
+/// The part of each of the first `d` axes between the particles' 0.5 % and 99.5 % quantiles
+/// (the particles' box on the others). Cell coordinates clamp into the grid monotonically on each
+/// axis, so two particles within a cell of each other outside it still fall into the same or
+/// neighbouring boundary cells, and the search stays complete.
+fn bulk_box(positions: &[DVec3], d: usize) -> (DVec3, DVec3) {
+    let (mut lo, mut hi) = bounding_box(positions);
+    let n = positions.len();
+    let (low, high) = (n / 200, n - 1 - n / 200);
+    let mut values: Vec<f64> = Vec::with_capacity(n);
+    for k in 0..d {
+        values.clear();
+        values.extend(positions.iter().map(|x| x[k]));
+        lo[k] = *values.select_nth_unstable_by(low, f64::total_cmp).1;
+        hi[k] = *values.select_nth_unstable_by(high, f64::total_cmp).1;
+    }
+    (lo, hi)
 }
 
 /// Integer coordinates of the cell of `x` in a grid of `dims` cells of edge `cell` from

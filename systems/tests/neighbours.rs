@@ -4,7 +4,7 @@ mod common;
 
 use common::*;
 use glam::DVec3;
-use rockcut_systems::neighbours::candidate_pairs;
+use rockcut_systems::neighbours::{candidate_pairs, CellGrid};
 use rockcut_systems::packing::{pack, PackingKind, Region};
 use rockcut_systems::params::Dimension;
 use rockcut_systems::rng::SplitMix64;
@@ -57,6 +57,26 @@ fn pairs_are_found_even_when_one_particle_is_far_away() {
     x[0] = DVec3::splat(1e3);
     let grid = candidate_pairs(&x, &r, 0.0, Dimension::D3, |_, _| false);
     assert_eq!(grid, brute_force(&x, &r, 0.0));
+}
+
+#[test]
+fn a_few_far_fragments_leave_the_cells_at_their_size_and_are_still_searched() {
+    for dim in [Dimension::D2, Dimension::D3] {
+        let (mut x, r) = random_cloud(dim, 1500, 3);
+        // Five fragments thrown a kilometre off, two of them touching, one on the far side.
+        let z = if dim == Dimension::D3 { 1.0 } else { 0.0 };
+        let far = DVec3::new(1e3, 1e3, 1e3 * z);
+        x[0] = far;
+        x[1] = far + DVec3::new(1e-4, 0.0, 0.0);
+        x[2] = far + DVec3::new(0.0, 5e-4, 0.0);
+        x[3] = -far;
+        x[4] = DVec3::new(-1e3, 0.01, 0.01 * z);
+        let min_cell = 2.0 * 9e-4;
+        assert_eq!(CellGrid::build(&x, min_cell, dim).cell(), min_cell, "{dim:?}");
+        let grid = candidate_pairs(&x, &r, 1e-4, dim, |_, _| false);
+        assert_eq!(grid, brute_force(&x, &r, 1e-4), "{dim:?}");
+        assert!(grid.contains(&[0, 1]) && grid.contains(&[0, 2]), "{dim:?}");
+    }
 }
 
 /// Between rebuilds, every touching pair is in the list: particles random-walk by less than
