@@ -33,7 +33,10 @@ impl CellGrid {
         let budget = (8 * positions.len()).max(64) as f64;
         let cells_over = |(lo, hi): (DVec3, DVec3)| -> f64 {
             let extent = (hi - lo).max(DVec3::splat(min_cell));
-            extent.to_array()[..d].iter().map(|e| e / min_cell).product()
+            extent.to_array()[..d]
+                .iter()
+                .map(|e| e / min_cell)
+                .product()
         };
         let mut bounds = bounding_box(positions);
         if cells_over(bounds) > budget {

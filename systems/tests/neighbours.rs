@@ -72,7 +72,11 @@ fn a_few_far_fragments_leave_the_cells_at_their_size_and_are_still_searched() {
         x[3] = -far;
         x[4] = DVec3::new(-1e3, 0.01, 0.01 * z);
         let min_cell = 2.0 * 9e-4;
-        assert_eq!(CellGrid::build(&x, min_cell, dim).cell(), min_cell, "{dim:?}");
+        assert_eq!(
+            CellGrid::build(&x, min_cell, dim).cell(),
+            min_cell,
+            "{dim:?}"
+        );
         let grid = candidate_pairs(&x, &r, 1e-4, dim, |_, _| false);
         assert_eq!(grid, brute_force(&x, &r, 1e-4), "{dim:?}");
         assert!(grid.contains(&[0, 1]) && grid.contains(&[0, 2]), "{dim:?}");
