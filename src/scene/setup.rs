@@ -311,7 +311,9 @@ pub fn with_physics(file: &SceneFile, prepared: Prepared) -> Result<Ready, Scene
     if let Some(moments) = prepared.bond_moments {
         sim.add_physics(moments);
     }
+    // A fact of the packing, made again by every `ready` (a resume's included).
     sim.world.insert_resource(SpecimenSlots(prepared.specimens));
+    sim.rebuilt::<SpecimenSlots>();
     crate::physics::registry::build_all(file, &mut sim)?;
     Ok(Ready {
         sim,
