@@ -52,7 +52,7 @@ use crate::scene::heat_section::{
     ThermalStepSpec,
 };
 use crate::scene::material_file::{to_ron, MaterialFile};
-use crate::scene::setup::SpecimenSlots;
+use crate::scene::specimen_slots::SpecimenSlots;
 use crate::scene::supports_section::{select, Face, SupportRegion};
 use crate::scene::{NonNegative, Positive, UnitFraction};
 use crate::view::plot::{LinePlot, Series};

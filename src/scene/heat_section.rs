@@ -28,7 +28,7 @@ use crate::run::heat_output::{
     record_temperatures, steady_heating_rates, HeatFigures, HeatSummary, TemperatureHistory,
 };
 use crate::run::horizon_output::{log_horizons, run_horizons, Horizons};
-use crate::scene::setup::SpecimenSlots;
+use crate::scene::specimen_slots::SpecimenSlots;
 use crate::scene::supports_section::{select, SupportRegion};
 use crate::scene::tool_material::{TipSpec, ToolMaterial};
 use crate::scene::{

@@ -13,6 +13,7 @@ pub mod material_file;
 pub mod mesh_io;
 pub mod packing_file;
 pub mod setup;
+pub mod specimen_slots;
 pub mod supports_section;
 pub mod tool_build;
 pub mod tool_frame;

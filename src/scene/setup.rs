@@ -11,6 +11,7 @@ use rockcut_systems::walls::Wall;
 use rockcut_systems::{bonds::Bonds, AssemblySetup, Simulation};
 
 use crate::scene::packing_file::SpecimenPacking;
+use crate::scene::specimen_slots::SpecimenSlots;
 use crate::scene::tool_build::build_tool;
 use crate::scene::tool_frame::ToolFrame;
 use crate::scene::{DtSpec, EndSpec, MotionSpec, Restitution, SceneError, SceneFile};
@@ -32,11 +33,6 @@ pub struct Prepared {
     /// Each specimen's particle slots.
     pub specimens: Vec<std::ops::Range<usize>>,
 }
-
-/// Each specimen's particle slots, for the physics that hold regions of a specimen (supports,
-/// heat's held temperatures) to find their particles.
-#[derive(bevy_ecs::prelude::Resource, Clone, Debug)]
-pub struct SpecimenSlots(pub Vec<std::ops::Range<usize>>);
 
 /// The scene's rock packed and bonded, its walls and tools built and its time step chosen;
 /// refusals name their place in the scene file.

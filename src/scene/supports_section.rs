@@ -17,7 +17,7 @@ use rockcut_systems::Simulation;
 use crate::error::AppError;
 use crate::physics::{AppPhysics, SummaryEntry};
 use crate::run::output::{ForceHistory, WallSeries};
-use crate::scene::setup::SpecimenSlots;
+use crate::scene::specimen_slots::SpecimenSlots;
 use crate::scene::{Positive, SceneError, SceneFile};
 use crate::view::plot::LinePlot;
 use crate::view::report_kit::{
