@@ -13,12 +13,13 @@ use crate::scene::{SceneError, SceneFile};
 pub fn check_report(file: &SceneFile) -> Result<Vec<String>, SceneError> {
     let prepared = prepare(file)?;
     let s = &file.scene;
-    let mut lines = vec![
+    let head = vec![
         format!("{}: scene \"{}\" is valid", file.path.display(), s.name),
         format!("  dimension      {:?}", s.dimension),
         format!("  materials      {}", prepared.material_names.join(", ")),
     ];
-    lines.extend(rock_lines(file, &prepared));
+    let specimens = specimen_lines(file, &prepared);
+    let mut lines = law_lines(file, &prepared);
     lines.extend(boundary_lines(file, &prepared));
     let setup = &prepared.setup;
     lines.push(format!(
@@ -32,12 +33,7 @@ pub fn check_report(file: &SceneFile) -> Result<Vec<String>, SceneError> {
     // The physics sections refuse here what they would refuse at the start of a run: tool
     // material files, thermal lattices, wear refinements and accelerations.
     let ready = with_physics(file, prepared)?;
-    let after_bonds = lines
-        .iter()
-        .position(|l| l.starts_with("  bonds"))
-        .map_or(lines.len(), |k| k + 1);
-    lines.splice(after_bonds..after_bonds, support_lines(&ready.sim));
-    Ok(lines)
+    Ok([head, specimens, support_lines(&ready.sim), lines].concat())
 }
 
 /// The supports the scene's `supports` built, in their order.
@@ -58,18 +54,32 @@ fn support_lines(sim: &Simulation) -> Vec<String> {
         .collect()
 }
 
-/// The specimens, bonds, bond laws and memory.
-fn rock_lines(file: &SceneFile, prepared: &Prepared) -> Vec<String> {
-    let s = &file.scene;
-    let setup = &prepared.setup;
+/// The specimens and the bonds.
+fn specimen_lines(file: &SceneFile, prepared: &Prepared) -> Vec<String> {
     let mut lines = Vec::new();
-    for (k, (sp, stats)) in s.specimens.iter().zip(&prepared.packings).enumerate() {
+    for (k, (sp, stats)) in file
+        .scene
+        .specimens
+        .iter()
+        .zip(&prepared.packings)
+        .enumerate()
+    {
         lines.push(format!(
             "  specimen {k}     {} particles of \"{}\", porosity {:.3} (bulk {:.3}), mean coordination {:.2}, largest overlap {:.2e}·r_min",
             stats.particles, sp.material, stats.porosity, stats.bulk_porosity, stats.mean_coordination, stats.max_overlap_ratio
         ));
     }
-    lines.push(format!("  bonds          {}", setup.bonds.list.len()));
+    lines.push(format!(
+        "  bonds          {}",
+        prepared.setup.bonds.list.len()
+    ));
+    lines
+}
+
+/// The bond laws and the memory.
+fn law_lines(file: &SceneFile, prepared: &Prepared) -> Vec<String> {
+    let s = &file.scene;
+    let mut lines = Vec::new();
     for (name, m) in &s.materials {
         if let Some(fracture) = m.fracture {
             lines.push(format!(
@@ -84,7 +94,7 @@ fn rock_lines(file: &SceneFile, prepared: &Prepared) -> Vec<String> {
             ));
         }
     }
-    let bytes = bytes_per_particle(s.dimension) * setup.particles.len() as f64;
+    let bytes = bytes_per_particle(s.dimension) * prepared.setup.particles.len() as f64;
     lines.push(format!(
         "  memory         about {:.0} MB while stepping (limit {} particles: ROCKCUT_MAX_PARTICLES)",
         bytes / 1e6,

@@ -489,7 +489,7 @@ fn held_temperatures(
     sim: &Simulation,
 ) -> Result<Vec<(usize, f64)>, SceneError> {
     let slots = &sim.world.resource::<SpecimenSlots>().0;
-    let mut held_at: BTreeMap<usize, f64> = BTreeMap::new();
+    let mut held_at: Vec<Option<f64>> = vec![None; sim.particles().len()];
     let mut fixed = Vec::new();
     for (k, h) in heat.held.iter().enumerate() {
         let at = |m: String| file.error_at_or("held", "heat", format!("heat.held[{k}]: {m}"));
@@ -498,7 +498,7 @@ fn held_temperatures(
             return Err(at("its region holds no particle; move or enlarge it (a Face's depth should be at least a particle diameter)".into()));
         }
         for i in particles.into_iter().map(|i| i as usize) {
-            match held_at.insert(i, h.temperature_c) {
+            match held_at[i].replace(h.temperature_c) {
                 Some(t) if t != h.temperature_c => {
                     return Err(at(format!("particle {i} is also held at {t} °C; a particle has one temperature: make the regions disjoint")))
                 }
